@@ -54,42 +54,61 @@ _LIT = ["parts.clamp_sph.region.box.min=[0, 0, 0]", "parts.clamp_sph.region.box.
 SPH4_LITERAL = _LIT + ["constraints.0.where={box: {min: [0, 0, 0], max: [0.25 mm, 5 mm, 5 mm]}}"]
 SPH2_LITERAL = _LIT + ["parts.clamp_sph.spacing=0.5 mm",
                        "constraints.0.where={box: {min: [0, 0, 0], max: [0.5 mm, 5 mm, 5 mm]}}"]
-#: case name -> (deck, overrides, label). The 3000 N cases first, then the linear ones.
+#: the earlier material: St Venant-Kirchhoff (the decks now use the compressible neo-Hookean law)
+SVK = ["materials.concrete.model=elastic"]
+_R5 = ["parts.beam.element=hex8_reduced", "parts.beam.mesh.box.cells=[36,5,5]"]
+_R10 = ["parts.beam.element=hex8_reduced", "parts.beam.mesh.box.cells=[72,10,10]"]
+_R20 = ["parts.beam.element=hex8_reduced", "parts.beam.mesh.box.cells=[144,20,20]"]
+_F10 = ["parts.beam.mesh.box.cells=[144,10,10]"]
+#: case name -> (deck, overrides, label). The 3000 N cases first, then the linear ones; ``svk_`` cases
+#: rerun the earlier St Venant-Kirchhoff results (beam.md keeps their table).
 CASES = {
     "fe5_full": ("beam_fe.yaml", [], "FE 5x5 hex8_full, 72 along x (beam_fe.yaml)"),
-    "fe5_reduced": ("beam_fe.yaml", ["parts.beam.element=hex8_reduced", "parts.beam.mesh.box.cells=[36,5,5]"],
-                    "FE 5x5 hex8_reduced, 36 along x"),
-    "fe10_full": ("beam_fe.yaml", ["parts.beam.mesh.box.cells=[144,10,10]"], "FE 10x10 hex8_full, 144 along x"),
-    "fe10_reduced": ("beam_fe.yaml", ["parts.beam.element=hex8_reduced", "parts.beam.mesh.box.cells=[72,10,10]"],
-                     "FE 10x10 hex8_reduced, 72 along x"),
-    "fe20_reduced": ("beam_fe.yaml", ["parts.beam.element=hex8_reduced", "parts.beam.mesh.box.cells=[144,20,20]"],
-                     "FE 20x20 hex8_reduced, 144 along x (converged reference)"),
+    "fe5_reduced": ("beam_fe.yaml", _R5, "FE 5x5 hex8_reduced, 36 along x"),
+    "fe10_full": ("beam_fe.yaml", _F10, "FE 10x10 hex8_full, 144 along x"),
+    "fe10_reduced": ("beam_fe.yaml", _R10, "FE 10x10 hex8_reduced, 72 along x"),
+    "fe20_reduced": ("beam_fe.yaml", _R20, "FE 20x20 hex8_reduced, 144 along x (converged reference)"),
     "mixed_1to2": ("beam_mixed.yaml", SPH2, "mixed, SPH 10x10 (1:2) + FE 5x5"),
     "mixed_1to2_hg0": ("beam_mixed.yaml", SPH2 + ["parts.clamp_sph.hourglass=0"],
                        "mixed 1:2, SPH hourglass off (c_hg = 0)"),
+    "mixed_1to2_hg05": ("beam_mixed.yaml", SPH2 + ["parts.clamp_sph.hourglass=0.5"],
+                        "mixed 1:2, SPH hourglass c_hg = 0.5"),
+    "mixed_1to2_hg2": ("beam_mixed.yaml", SPH2 + ["parts.clamp_sph.hourglass=2"],
+                       "mixed 1:2, SPH hourglass c_hg = 2"),
     "mixed_1to4": ("beam_mixed.yaml", [], "mixed, SPH 20x20 (1:4) + FE 5x5 (beam_mixed.yaml)"),
+    "mixed_1to2_l2": ("beam_mixed.yaml", SPH2 + ["couplings.0.operator=l2"],
+                      "mixed 1:2, coupling l2 (the paper's form)"),
+    "mixed_1to4_l2": ("beam_mixed.yaml", ["couplings.0.operator=l2"],
+                      "mixed 1:4, coupling l2 (the paper's form)"),
+    "fe5_full_safety09": ("beam_fe.yaml", ["time.safety=0.9"], "FE 5x5 hex8_full, 72 along x, safety 0.9"),
+    "fe10_reduced_safety09": ("beam_fe.yaml", _R10 + ["time.safety=0.9"], "FE 10x10 hex8_reduced, 72 along x, safety 0.9"),
+    "fe5_full_safety075": ("beam_fe.yaml", ["time.safety=0.75"], "FE 5x5 hex8_full, 72 along x, safety 0.75"),
+    "fe10_reduced_safety075": ("beam_fe.yaml", _R10 + ["time.safety=0.75"],
+                               "FE 10x10 hex8_reduced, 72 along x, safety 0.75"),
+    "svk_fe5_full": ("beam_fe.yaml", SVK, "SVK: FE 5x5 hex8_full, 72 along x"),
+    "svk_fe10_full": ("beam_fe.yaml", SVK + _F10, "SVK: FE 10x10 hex8_full, 144 along x"),
+    "svk_fe20_reduced": ("beam_fe.yaml", SVK + _R20, "SVK: FE 20x20 hex8_reduced, 144 along x"),
+    "svk_mixed_1to2": ("beam_mixed.yaml", SVK + SPH2, "SVK: mixed, SPH 10x10 (1:2) + FE 5x5"),
+    "svk_mixed_1to4": ("beam_mixed.yaml", SVK, "SVK: mixed, SPH 20x20 (1:4) + FE 5x5"),
     "lin_fe5_full": ("beam_linear_fe.yaml", [], "FE 5x5 hex8_full, 72 along x (beam_linear_fe.yaml)"),
-    "lin_fe5_reduced": ("beam_linear_fe.yaml",
-                        ["parts.beam.element=hex8_reduced", "parts.beam.mesh.box.cells=[36,5,5]"],
-                        "FE 5x5 hex8_reduced, 36 along x"),
-    "lin_fe10_reduced": ("beam_linear_fe.yaml",
-                         ["parts.beam.element=hex8_reduced", "parts.beam.mesh.box.cells=[72,10,10]"],
-                         "FE 10x10 hex8_reduced, 72 along x"),
-    "lin_fe20_reduced": ("beam_linear_fe.yaml",
-                         ["parts.beam.element=hex8_reduced", "parts.beam.mesh.box.cells=[144,20,20]"],
-                         "FE 20x20 hex8_reduced, 144 along x"),
+    "lin_fe5_reduced": ("beam_linear_fe.yaml", _R5, "FE 5x5 hex8_reduced, 36 along x"),
+    "lin_fe10_reduced": ("beam_linear_fe.yaml", _R10, "FE 10x10 hex8_reduced, 72 along x"),
+    "lin_fe20_reduced": ("beam_linear_fe.yaml", _R20, "FE 20x20 hex8_reduced, 144 along x"),
     "lin_mixed_1to2": ("beam_linear_mixed.yaml", SPH2, "mixed, SPH 10x10 (1:2) + FE 5x5"),
     "lin_mixed_1to2_hg0": ("beam_linear_mixed.yaml", SPH2 + ["parts.clamp_sph.hourglass=0"],
                            "mixed 1:2, SPH hourglass off (c_hg = 0)"),
     "lin_mixed_1to2_literal": ("beam_linear_mixed.yaml", SPH2_LITERAL,
                                "mixed 1:2, SPH on [0, 12], clamp on the first layer (x = 0.25 mm)"),
     "lin_mixed_1to4": ("beam_linear_mixed.yaml", [], "mixed, SPH 20x20 (1:4) + FE 5x5 (beam_linear_mixed.yaml)"),
+    "lin_svk_mixed_1to4": ("beam_linear_mixed.yaml", SVK, "SVK: mixed, SPH 20x20 (1:4) + FE 5x5"),
     "lin_mixed_1to4_literal": ("beam_linear_mixed.yaml", SPH4_LITERAL,
                                "mixed 1:4, SPH on [0, 12], clamp on the first layer (x = 0.125 mm)"),
 }
-#: the converged reference: Richardson extrapolation (second order, mesh ratio 2) of the pair
-#: (coarse, fine) of hex8_reduced meshes; the 20 x 20 mesh collapses at the clamp at 3000 N (beam.md)
-REFERENCE = ("fe5_reduced", "fe10_reduced")
+#: the converged reference at 3000 N: the 20 x 20 run itself (neo-Hookean holds there); the
+#: Richardson extrapolation (second order, mesh ratio 2) of the pair (coarse, fine) of hex8_reduced
+#: meshes says how far that run is from its own limit
+REFERENCE_RUN = "fe20_reduced"
+REFERENCE = ("fe10_reduced", "fe20_reduced")
 LIN_REFERENCE = ("lin_fe10_reduced", "lin_fe20_reduced")
 PAPER = {"FE 5x5": ((166.6e-6, 22.91e-3), (489.4e-6, 23.14e-3)),
          "mixed 5x5 + SPH 20x20": ((168.1e-6, 22.82e-3), (496.9e-6, 22.83e-3))}
@@ -152,24 +171,32 @@ def energy_checks(e: dict) -> dict:
             "viscous": float(np.max(np.abs(e["viscous"]))) / w if w > 0 else float("nan")}
 
 
+def _finished_lobes(name: str, out: Path) -> list[Lobe]:
+    c = load_case(name, out)
+    return lobe_maxima(c["t"], c["u"], 2) if c is not None and c["summary"].get("finished") else []
+
+
+def _rel(a: list[Lobe], b: list[Lobe]) -> str:
+    """Relative differences (t1, u1, t2, u2) of lobes ``a`` against lobes ``b``."""
+    if len(a) < 2 or len(b) < 2:
+        return ""
+    return ", ".join(f"{x:+.2%}" for k in range(2) for x in (a[k].time / b[k].time - 1, a[k].value / b[k].value - 1))
+
+
 def nonlinear_table(out: Path, names: list[str]) -> str:
-    ref_lobes = []
-    pair = [load_case(n, out) for n in REFERENCE]
-    if all(c is not None and c["summary"].get("finished") for c in pair):
-        lc, lf = (lobe_maxima(c["t"], c["u"], 2) for c in pair)
-        ref_lobes = [Lobe(k + 1, f.time + (f.time - c.time) / 3, f.value + (f.value - c.value) / 3, 0.0, 0.0)
-                     for k, (c, f) in enumerate(zip(lc, lf))]
-    base = load_case("fe5_full", out)
-    base_lobes = lobe_maxima(base["t"], base["u"], 2) if base is not None else []
+    ref_lobes = _finished_lobes(REFERENCE_RUN, out)
+    lc, lf = (_finished_lobes(n, out) for n in REFERENCE)
+    rich = [Lobe(k + 1, f.time + (f.time - c.time) / 3, f.value + (f.value - c.value) / 3, 0.0, 0.0)
+            for k, (c, f) in enumerate(zip(lc, lf))]
     lines = ["| model | t1 (us) | u1 (mm) | t2 (us) | u2 (mm) | vs converged (t1, u1, t2, u2) | "
              "mixed vs FE 5x5 (t1, u1, t2, u2) | energy balance | max E_hg / E_int | steps | wall (s) | threads |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for label, ((t1, u1), (t2, u2)) in PAPER.items():
         lines.append(f"| paper {label} | {t1*1e6:.1f} | {u1*1e3:.2f} | {t2*1e6:.1f} | {u2*1e3:.2f} | | | | | | | |")
-    if len(ref_lobes) == 2:
-        a, b = ref_lobes
-        lines.append(f"| converged estimate (Richardson, {REFERENCE[0]} -> {REFERENCE[1]}) | {a.time*1e6:.1f} | "
-                     f"{a.value*1e3:.3f} | {b.time*1e6:.1f} | {b.value*1e3:.3f} | | | | | | | |")
+    if len(rich) == 2:
+        a, b = rich
+        lines.append(f"| Richardson estimate ({REFERENCE[0]} -> {REFERENCE[1]}) | {a.time*1e6:.1f} | "
+                     f"{a.value*1e3:.3f} | {b.time*1e6:.1f} | {b.value*1e3:.3f} | {_rel(rich, ref_lobes)} | | | | | | |")
     for name in names:
         c = load_case(name, out)
         if c is None:
@@ -185,15 +212,10 @@ def nonlinear_table(out: Path, names: list[str]) -> str:
         cells = []
         for k in range(2):
             cells += ([f"{lob[k].time*1e6:.1f}", f"{lob[k].value*1e3:.3f}"] if k < len(lob) else ["-", "-"])
-
-        def rel(a, b):
-            out_ = []
-            for k in range(min(len(a), len(b))):
-                out_ += [a[k].time / b[k].time - 1, a[k].value / b[k].value - 1]
-            return ", ".join(f"{x:+.2%}" for x in (out_[0::2][:1] + out_[1::2][:1] + out_[2:3] + out_[3:4])) \
-                if out_ else ""
-        vs_ref = rel(lob, ref_lobes) if ref_lobes else ""
-        vs_fe = rel(lob, base_lobes) if base_lobes and name.startswith("mixed") else ""
+        svk = name.startswith("svk_")
+        vs_ref = "" if svk else _rel(lob, ref_lobes)
+        base = _finished_lobes("svk_fe5_full" if svk else "fe5_full", out)
+        vs_fe = _rel(lob, base) if "mixed" in name else ""
         ec = energy_checks(c["energy"])
         wall = c["process"].get("process_wall_s", s.get("wall_time", float("nan")))
         lines.append(f"| {CASES[name][2]} | {' | '.join(cells)} | {vs_ref} | {vs_fe} | {ec['balance']:.2e} | "
@@ -262,8 +284,10 @@ def main(argv=None) -> None:
         out.mkdir(parents=True, exist_ok=True)
         for n in names:
             run_case(n, out, args.threads)
-    nl = [n for n in CASES if not n.startswith("lin_") and (n in names or args.reuse)]
-    lin = [n for n in CASES if n.startswith("lin_") and (n in names or args.reuse)]
+    # with --reuse: every case that has a result folder under --out
+    done = [n for n in CASES if (n in names) if not args.reuse or (out / n / "summary.json").exists()]
+    nl = [n for n in done if not n.startswith("lin_")]
+    lin = [n for n in done if n.startswith("lin_")]
     print("## 3000 N: tip displacement maxima (first two excursions)\n")
     print(nonlinear_table(out, nl))
     print("\n## 3 N: linear check against beam theory\n")

@@ -1,7 +1,8 @@
 title: "Cantilever under a 3 N dead step force (linear range), FE only, checked against beam theory"
-# The beam of beam_fe.yaml (36 x 5 x 5 mm, E 30 GPa, nu 0.22, rho 2300, every component fixed on
-# x = 0, hex8_full 5 x 5 x 72 for the reasons given there) with 3 N instead of 3000 N: the tip
-# deflection is 30 um, so the response is linear. From the step response u(t) of the probe
+# The beam of beam_fe.yaml (36 x 5 x 5 mm, E 30 GPa, nu 0.22, rho 2300, compressible neo-Hookean
+# as there: at 3 N its tip history is St Venant-Kirchhoff's to 3e-9 relative, every component
+# fixed on x = 0, hex8_full 5 x 5 x 72 for the reasons given there) with 3 N instead of 3000 N:
+# the tip deflection is 30 um, so the response is linear. From the step response u(t) of the probe
 # (benchmarks/beam.py, arlequin.beam_analysis.first_period_and_static): the first bending
 # frequency (period of the fitted first mode) and the static tip deflection (the mean about which
 # the response oscillates), against Timoshenko: 2219 Hz and 30.28 um (Euler-Bernoulli: 2251 Hz,
@@ -10,7 +11,7 @@ title: "Cantilever under a 3 N dead step force (linear range), FE only, checked 
 
 materials:
   concrete:
-    model: elastic
+    model: neo_hookean
     density: 2300
     young: 30 GPa
     poisson: 0.22

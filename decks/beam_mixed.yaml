@@ -1,5 +1,6 @@
 title: Cantilever under a 3000 N dead step force, mixed SPH-FE (paper Table 2, mixed row)
-# The beam of beam_fe.yaml (36 x 5 x 5 mm, concrete elasticity, clamped at x = 0, a dead step
+# The beam of beam_fe.yaml (36 x 5 x 5 mm, concrete elasticity as a compressible neo-Hookean law
+# (see beam_fe.yaml for why not St Venant-Kirchhoff), clamped at x = 0, a dead step
 # force along +z spread uniformly over the nodes of the face x = 36 mm) with its clamped third in
 # SPH four times finer than the FE section: 20 x 20 particles in the section (spacing 0.25 mm)
 # over the first 12 mm; FE 5 x 5 in the section (hex8_full, 0.5 mm along x, as beam_fe.yaml) over
@@ -13,23 +14,26 @@ title: Cantilever under a 3000 N dead step force, mixed SPH-FE (paper Table 2, m
 # half cell behind the face is held with it. The FE part and the overlap are shifted by the same
 # 0.125 mm ([9.875, 36] mm in 52 elements of 0.5024 mm, overlap [9.875, 11.875] mm), so that the
 # particle volumes end exactly where the FE overlap elements end. Measured on the linear deck
-# (benchmarks/beam.md): this mixed model gives 30.138 um / 2225.6 Hz against the converged solid's
+# (benchmarks/beam.md): this mixed model gives 30.146 um / 2225.2 Hz against the converged solid's
 # 30.132 um / 2226.3 Hz; the literal layout (SPH on [0, 12], FE on [10, 36], a box selection of
 # the first layer, which lies at x = 0.125 mm) clamps the beam 0.125 mm from its face and is
-# 1.0 % too stiff in static bending (29.822 um; beam theory for a beam shorter by 0.125 mm: -1.04 %).
+# 1.0 % too stiff in static bending (29.825 um; beam theory for a beam shorter by 0.125 mm: -1.04 %).
 #
 # SPH: cubic spline, h = 1.0 x spacing (the zone's default and most accurate stencil). No artificial
 # viscosity: a smooth bending vibration has no shock to capture, and the viscosity would only
 # damp it. Hourglass coefficient 1.0, the zone's documented default (not tuned): its stored
-# energy is 0.35 % (3 N) and 0.43 % (3000 N) of the internal energy at this spacing; at 1:2 it is
-# 1.1-1.4 % and switching it off there makes the beam 1.1 % softer in static bending (the
-# penalty, which vanishes for linear fields, stiffens bending by about its energy share).
-# Time step: safety 0.6 for the St Venant-Kirchhoff stiffening in tension (see beam_fe.yaml).
+# energy is at most 0.35 % (3 N) and 0.41 % (3000 N) of the internal energy at this spacing; at
+# 1:2 (spacing 0.5 mm) it is 1.15 % (3 N) and 1.34 % (3000 N), above the issue's 1 %, which this
+# 1:4 deck meets and the 1:2 model does not (c_hg 0.5 there: 0.75 %, the beam 0.06-0.2 % softer;
+# c_hg 0: 1.2 % softer in static bending at 3 N: the penalty, which vanishes for linear fields,
+# stiffens bending by about its energy share; benchmarks/beam.md).
+# Time step: safety 0.6 for the neo-Hookean stiffening in compression at the clamp (see
+# beam_fe.yaml).
 # Probe and extrema as in beam_fe.yaml (the probe point lies in the FE part).
 
 materials:
   concrete:
-    model: elastic
+    model: neo_hookean
     density: 2300
     young: 30 GPa
     poisson: 0.22

@@ -3,11 +3,12 @@
 Adding a material is one module with a ``build(spec) -> Material`` and one line here.
 """
 
-from arlequin.materials import elastic
+from arlequin.materials import elastic, neo_hookean
 from arlequin.materials.base import Material
 
 REGISTRY = {
     "elastic": elastic.build,
+    "neo_hookean": neo_hookean.build,
 }
 
 

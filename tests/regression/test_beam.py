@@ -98,12 +98,13 @@ def test_3000N_fe_beam_balances_energy_with_the_dead_load_work_through_the_first
     print(f"energy balance error / external work = {balance:.2e}")
     assert balance < 1e-2
     assert np.max(e["hourglass"]) == 0.0  # hex8_full has no hourglass modes
-    # the first maximum of the tip deflection (benchmarks/beam.md: 169.4 us, 30.30 mm) is reached
+    # the first maximum of the tip deflection (benchmarks/beam.md, neo-Hookean: 167.4 us,
+    # 30.340 mm) is reached
     p = _table(tmp_path / "nl" / "probes.csv")
     k = int(np.argmax(p["tip"]))
     assert 0 < k < p["tip"].size - 1
-    assert p["time"][k] == pytest.approx(169.4e-6, rel=0.02)
-    assert p["tip"][k] == pytest.approx(30.30e-3, rel=0.005)
+    assert p["time"][k] == pytest.approx(167.4e-6, rel=0.02)
+    assert p["tip"][k] == pytest.approx(30.34e-3, rel=0.005)
 
 
 # ------------------------------------------------------------------------ mixed beam (coarse SPH)
@@ -118,7 +119,7 @@ def test_3000N_mixed_beam_balances_energy_and_follows_the_fe_beam_to_the_first_m
     # SPH 1:2 + FE 5 x 5, rigid coupling: the energy balance (dead-load work included) holds as in
     # the FE run, and the first maximum of the tip matches the FE beam's within the aim
     # (0.5 % in amplitude) and the paper's own time difference (+0.9 %); benchmarks/beam.md
-    # measured -0.37 % in time and +0.32 % in amplitude at this resolution
+    # measured +0.22 % in time and +0.41 % in amplitude at this resolution (neo-Hookean, h1)
     end = "time.end=230e-6"
     run_deck_with("beam_fe.yaml", *SHORT, end, out=tmp_path / "fe")
     _, s = run_deck_with("beam_mixed.yaml", *SHORT, end, *SPH_1TO2, out=tmp_path / "mx")
