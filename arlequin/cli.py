@@ -96,6 +96,10 @@ def validate_cmd(deck, overrides, no_estimate, recalibrate):
     click.echo(f"deck {deck}: valid")
     for k, v in sizes.items():
         click.echo(f"  {k:<12} {v}")
+    for c in model.couplings:
+        op = c.operator
+        form = f"h1, length {op.length:.4g} m" if op.operator == "h1" else "l2"
+        click.echo(f"  coupling     {c.name}: {form}, gauss {op.gauss_order}, {op.n_multipliers} multipliers")
     click.echo(f"  dt stable    {model.dt_stable:.4e} s")
     click.echo(f"  dt           {model.dt:.4e} s ({model.dt / model.dt_stable:.3g} x stable)")
     click.echo(f"  steps        {model.n_steps}")

@@ -390,7 +390,8 @@ def build_model(deck) -> Model:
             op = Coupling.build(
                 zf.X, geom[fe_name]["conn"], elems, zs.X,
                 float(sph_part.smoothing) * float(sph_part.spacing), sph_part.kernel,
-                zf.mass, zs.mass, ~zf.free, ~zs.free, getattr(cpl, "gauss", None),
+                zf.mass, zs.mass, ~zf.free, ~zs.free, cpl.gauss,
+                operator=cpl.operator, length=None if cpl.length is None else float(cpl.length),
             )
         except MLSError as err:
             issues.append(_issue(deck, f"couplings.{ci}", None, str(err)))

@@ -79,7 +79,10 @@ class PulseScene:
     (w_sph, w_fe) on the overlap. ``pulse_length``: c T. ``gauss``: coupling quadrature order
     (None: the model's automatic choice). FE: ``fe_element``, ``fe_hourglass`` (the deck
     defaults). SPH settings as decks/bar_mixed.yaml: h = spacing, hourglass 1.0, viscosity
-    linear 0, quadratic 1.5.
+    linear 0, quadratic 1.5. ``operator``, ``length``: the coupling form and its length (the
+    deck's ``couplings[].operator`` and ``length``; None: the model's default). ``lateral``:
+    ``free`` (the 3D bar) or ``fixed`` (y and z velocities held at zero everywhere: 1D
+    kinematics, a diagnostic that removes lateral and hourglass motion).
     """
 
     ratio: int = 2
@@ -101,6 +104,9 @@ class PulseScene:
     sph_viscosity: tuple[float, float] = (0.0, 1.5)
     sph_smoothing: float = 1.0
     gauss: int | None = None
+    lateral: str = "free"
+    operator: str | None = None
+    length: float | None = None
 
     @property
     def spacing(self) -> float:
@@ -238,7 +244,9 @@ def deck_text(scene: PulseScene, kind: str, dt: float | None = None) -> str:
                 "couplings:\n  - parts: [bar_fe, bar_sph]\n"
                 f"    overlap: {{box: {{min: [{x0!r}, 0, 0], max: [{scene.x_fe!r}, {b!r}, {b!r}]}}}}\n"
                 f"    weights: {{bar_sph: {ws!r}, bar_fe: {wf!r}}}\n"
-                + (f"    gauss: {scene.gauss}\n" if scene.gauss is not None else "")]
+                + (f"    gauss: {scene.gauss}\n" if scene.gauss is not None else "")
+                + (f"    operator: {scene.operator}\n" if scene.operator is not None else "")
+                + (f"    length: {scene.length!r}\n" if scene.length is not None else "")]
         drive_x, drive, probes = 0.0, "bar_fe", _probes(scene, ("fe", "sph", "fe"), ("bar_fe", "bar_sph", "bar_fe"))
     elif kind == "fe":
         out.append(_fe_part(scene.x_end, scene))
@@ -251,6 +259,8 @@ def deck_text(scene: PulseScene, kind: str, dt: float | None = None) -> str:
     out.append("constraints:\n"
                f"  - velocity: [{scene.v0!r}, null, null]\n    where: {{plane: {{x: {drive_x!r}}}}}\n"
                f"    parts: [{drive}]\n    history: \"{_history(scene)}\"\n")
+    if scene.lateral == "fixed":
+        out.append("  - fix: [y, z]\n    where: {box: {min: [-1.0, -1.0, -1.0], max: [1.0, 1.0, 1.0]}}\n")
     step = f", dt: {dt!r}" if dt is not None else ""
     out.append(f"time: {{end: {scene.t_end!r}, safety: {scene.safety!r}{step}}}\n")
     out.append("output:\n  fields: null\n  energy: {every: " + repr(scene.t_end) + "}\n" + probes)
@@ -368,7 +378,7 @@ def _split(names: list[str], values: np.ndarray) -> np.ndarray:
 
 def _reference_key(scene: PulseScene, kind: str, dt: float):
     # a reference run depends neither on the weights nor on the gauss order (nor, for FE, on SPH)
-    keep = dataclasses.replace(scene, weights=(0.999, 0.001), gauss=None)
+    keep = dataclasses.replace(scene, weights=(0.999, 0.001), gauss=None, operator=None, length=None)
     if kind == "fe":
         keep = dataclasses.replace(keep, ratio=1, sph_hourglass=0.0, sph_viscosity=(0.0, 0.0), sph_smoothing=1.0)
     return (kind, dt, keep)

@@ -85,6 +85,12 @@ def run_deck(deck, out_dir: Path | None = None, quiet: bool = False) -> dict:
         "settings": settings,
         "python": platform.python_version(),
         "sizes": model.sizes(),
+        "couplings": [
+            {"name": c.name, "operator": c.operator.operator, "length": c.operator.length,
+             "gauss": c.operator.gauss_order, "multipliers": int(c.operator.n_multipliers),
+             "element_size": c.operator.element_size, "particle_spacing": c.operator.particle_spacing}
+            for c in model.couplings
+        ],
         "dt": model.dt,
         "dt_stable": model.dt_stable,
         "safety": model.dt / model.dt_stable,

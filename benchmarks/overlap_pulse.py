@@ -59,17 +59,28 @@ def table(title: str, sph_reference: bool = True, **change) -> None:
 
 
 def study() -> None:
-    """What the reflection (weights 0.999/0.001 unless said) depends on, one change at a time."""
-    print("\n**One change at a time (the column scene, weights 0.999/0.001 unless said)**\n")
+    """What the reflection (weights 0.999/0.001, h1 unless said) depends on, one change at a time."""
+    print("\n**One change at a time (the column scene, weights 0.999/0.001, coupling h1 unless said)**\n")
     print("| case | ratio | R | R centre | T | T at x_fe | lateral | wall (s) |")
     print("|---|---|---|---|---|---|---|---|")
     cases = []
-    for ratio in (2, 4):
+    for ratio in (1, 2, 4):
         cases += [
-            (f"baseline (gauss auto = {2 * ratio}: the 2 mm lateral edge / spacing)", ratio, {}),
+            ("baseline: h1, length auto = 2 mm (the column's longest element edge)", ratio, {}),
+            ("operator l2 (the paper's form)", ratio, {"operator": "l2"}),
+            ("h1, length 0.5 mm", ratio, {"length": 0.5e-3}),
+            ("h1, length 1 mm (the element length)", ratio, {"length": 1e-3}),
+            ("h1, length 4 mm", ratio, {"length": 4e-3}),
+            ("1D kinematics (y, z fixed everywhere), h1", ratio, {"lateral": "fixed"}),
+            ("1D kinematics (y, z fixed everywhere), l2", ratio, {"lateral": "fixed", "operator": "l2"}),
+            ("weights 0.5/0.5, l2", ratio, {"weights": (0.5, 0.5), "operator": "l2"}),
+        ]
+        if ratio == 1:
+            continue
+        cases += [
             ("weights 0.9/0.1", ratio, {"weights": (0.9, 0.1)}),
             ("weights 0.5/0.5", ratio, {"weights": (0.5, 0.5)}),
-            (f"gauss {ratio} (half the auto rule across the section)", ratio, {"gauss": ratio}),
+            (f"gauss {ratio} (half the auto rule = 2 mm lateral edge / spacing)", ratio, {"gauss": ratio}),
             (f"gauss {4 * ratio} (twice the auto rule)", ratio, {"gauss": 4 * ratio}),
             ("SPH hourglass 0", ratio, {"sph_hourglass": 0.0}),
             ("SPH hourglass 2", ratio, {"sph_hourglass": 2.0}),
@@ -102,10 +113,13 @@ def main() -> None:
     ap.add_argument("--no-sph-reference", action="store_true", help="skip the SPH-only reference runs")
     args = ap.parse_args()
     t0 = time.perf_counter()
-    table("Column: one 1 x 2 x 2 mm element across the section (the test's scene)",
+    table("Column: one 1 x 2 x 2 mm element across the section (the test's scene), coupling h1 (the default)",
           sph_reference=not args.no_sph_reference)
-    table("3D: 2 x 2 cubic elements across the section, hex8_reduced (hourglass 0.05)", False, section_cells=2)
-    table("3D: 2 x 2 cubic elements across the section, hex8_full", False, section_cells=2, fe_element="hex8_full")
+    table("Column, coupling l2 (the paper's form)", False, operator="l2")
+    table("3D: 2 x 2 cubic elements across the section, hex8_reduced (hourglass 0.05), h1", False, section_cells=2)
+    table("3D: 2 x 2 cubic elements across the section, hex8_full, h1", False, section_cells=2, fe_element="hex8_full")
+    table("3D: 2 x 2 cubic elements across the section, hex8_full, l2", False, section_cells=2, fe_element="hex8_full",
+          operator="l2")
     if args.study:
         study()
     print(f"\ntotal wall time {time.perf_counter() - t0:.0f} s")

@@ -31,6 +31,7 @@ couplings:
   - parts: [bar_fe, bar_sph]
     overlap: {box: {min: ["23 mm", 0, 0], max: ["25 mm", "5 mm", "5 mm"]}}
     weights: {bar_sph: 0.999, bar_fe: 0.001}
+    operator: h1   # the default: l2 + (element size)^2 grad:grad (docs/method.md §3); `l2` is the paper's
 
 initial:
   - velocity: ["exp(-0.025*(x*1000 - 18)**2)", 0, 0]

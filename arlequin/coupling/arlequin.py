@@ -130,6 +130,12 @@ class Coupling:
     ----------
     last_multipliers : (n_lambda, 3) float64
         lambda of the last :meth:`correct` (N/m^3), 0 on dropped rows.
+    operator : str
+        The coupling form, ``l2`` or ``h1`` (see :meth:`build`).
+    length : float
+        l (m) of the ``h1`` form; 0 for ``l2``.
+    element_size, particle_spacing : float
+        Longest overlap hexahedron edge and median particle spacing near the overlap (m).
     last_residual : float
         max |L_FE v_FE - L_SPH v_SPH| (m^4/s) over all rows and components, before the last
         correction, with the velocities given to :meth:`correct`.
@@ -149,6 +155,8 @@ class Coupling:
         element_size,
         particle_spacing,
         overlap_volume,
+        operator="l2",
+        length=0.0,
     ):
         self._L_fe_full = L_fe_full
         self._L_sph_full = L_sph_full
@@ -176,6 +184,8 @@ class Coupling:
         self.element_size = element_size
         self.particle_spacing = particle_spacing
         self.overlap_volume = overlap_volume
+        self.operator = operator
+        self.length = length
         n = fe_nodes.shape[0]
         self.last_multipliers = np.zeros((n, 3))
         self.last_residual = 0.0
@@ -196,6 +206,8 @@ class Coupling:
         fixed_fe: np.ndarray,
         fixed_sph: np.ndarray,
         gauss_order: int | None = None,
+        operator: str = "h1",
+        length: float | None = None,
     ) -> Coupling:
         """Assemble L_FE, L_SPH and factorise B (METHOD.md §3, §5). Set-up, run once.
 
@@ -221,6 +233,19 @@ class Coupling:
         gauss_order : int, optional
             Gauss points per direction on each overlap hexahedron (>= 1); default
             :func:`auto_gauss_order`.
+        operator : {"l2", "h1"}
+            Coupling bilinear form. ``l2`` (METHOD.md §3, the paper's):
+            C(lambda, u) = int_Vg lambda . u dV0. ``h1``:
+            C(lambda, u) = int_Vg (lambda . u + l^2 grad lambda : grad u) dV0, which adds
+            l^2 int grad N_a . grad N_b to L_FE and l^2 int grad N_a . grad M_j to L_SPH
+            (Guidault & Belytschko, On the L2 and the H1 couplings for an overlapping domain
+            decomposition method using Lagrange multipliers, IJNME 70 (2007) 322-350). The
+            gradient term makes the FE nodal values of the overlap follow the SPH field's
+            slope instead of its local mean, which is what reflects a wave at the overlap's
+            edge (benchmarks/overlap_pulse.md).
+        length : float, optional
+            l (m) of the ``h1`` form; default the element size of the overlap (its longest
+            hexahedron edge).
 
         Raises
         ------
@@ -264,6 +289,10 @@ class Coupling:
         if not (np.isfinite(sph_h) and sph_h > 0.0):
             raise ValueError(f"sph_h must be > 0, got {sph_h}")
         support = KERNELS[sph_kernel][2] * float(sph_h)
+        if operator not in ("l2", "h1"):
+            raise ValueError(f"operator must be l2 or h1, got {operator!r}")
+        if length is not None and not (operator == "h1" and np.isfinite(length) and length > 0.0):
+            raise ValueError(f"length must be > 0 and given with operator h1 only, got {length!r}")
 
         conn_o = fe_conn[overlap].astype(np.int64)  # (k, 8)
         k = conn_o.shape[0]
@@ -312,7 +341,7 @@ class Coupling:
             shape=(k * ng, nn),
         )
         try:
-            M = mls_shape_functions(Xg, sph_X, float(sph_h), sph_kernel)
+            M = mls_shape_functions(Xg, sph_X, float(sph_h), sph_kernel, gradients=operator == "h1")
         except MLSError as err:
             e, g = divmod(err.point_index, ng)
             new = MLSError(
@@ -328,8 +357,14 @@ class Coupling:
             )
             raise new from err
 
-        L_fe = (P @ Q).tocsr()
-        L_sph = (P @ M).tocsr()
+        ell = 0.0
+        if operator == "h1":
+            M, dM = M
+            ell = size if length is None else float(length)
+            L_fe, L_sph = _h1_operators(P, Q, M, dM, dN, J, wdet, row_of, conn_o, ell, nn)
+        else:
+            L_fe = (P @ Q).tocsr()
+            L_sph = (P @ M).tocsr()
         for L in (L_fe, L_sph):
             L.sum_duplicates()
             L.eliminate_zeros()
@@ -380,6 +415,8 @@ class Coupling:
             gauss_order=order,
             element_size=size,
             particle_spacing=spacing,
+            operator=operator,
+            length=ell,
             overlap_volume=float(wdet.sum()),
         )
 
@@ -539,6 +576,30 @@ class Coupling:
         """Smallest lambda_min/lambda_max of the Jacobi-scaled B_k (nan where not checked)."""
         r = np.array([f.rcond for f in self._factors])
         return float(np.nanmin(r)) if np.isfinite(r).any() else float("nan")
+
+
+def _h1_operators(P, Q, M, dM, dN, J, wdet, row_of, conn_o, ell, nn):
+    """L_FE and L_SPH of the h1 form: the L2 parts plus l^2 int grad N_a . grad (N_b | M_j).
+
+    ``P`` (n_lambda, n_gauss) quadrature of N_a, ``Q`` (n_gauss, nn) FE values, ``M``
+    (n_gauss, np) MLS values and ``dM`` its three gradient components; ``dN`` (ng, 8, 3)
+    reference shape gradients, ``J`` (k, ng, 3, 3) Jacobians dx/dxi, ``wdet`` (k*ng,) weights.
+    """
+    k, ng = J.shape[0], J.shape[1]
+    dNdX = np.einsum("gak,egki->egai", dN, np.linalg.inv(J))  # (k, ng, 8, 3), 1/m
+    gp = np.arange(k * ng, dtype=np.int64)
+    rows = np.broadcast_to(row_of[:, None, :], (k, ng, 8)).ravel()
+    cols_g = np.repeat(gp, 8)
+    cols_n = np.broadcast_to(conn_o[:, None, :], (k, ng, 8)).ravel()
+    L_fe = P @ Q
+    L_sph = P @ M
+    for c in range(3):
+        g = dNdX[:, :, :, c]
+        Pc = sp.csr_matrix(((wdet.reshape(k, ng)[:, :, None] * g).ravel(), (rows, cols_g)), shape=P.shape)
+        Gc = sp.csr_matrix((g.ravel(), (cols_g, cols_n)), shape=(k * ng, nn))
+        L_fe = L_fe + ell**2 * (Pc @ Gc)
+        L_sph = L_sph + ell**2 * (Pc @ dM[c])
+    return L_fe.tocsr(), L_sph.tocsr()
 
 
 def _check_shape(name: str, a: np.ndarray, shape: tuple[int, ...]) -> None:

@@ -29,7 +29,7 @@ import scipy.sparse as sp
 from numba import njit
 from scipy.spatial import cKDTree
 
-from arlequin.sph.kernels import KERNEL_IDS, KERNELS, kernel_w
+from arlequin.sph.kernels import KERNEL_IDS, KERNELS, kernel_dwdr, kernel_w
 
 #: smallest accepted lambda_min(A)/lambda_max(A) of the scaled moment matrix; below it the linear
 #: reproduction error (~ 1e-16 / rcond) would exceed 1e-8.
@@ -98,10 +98,11 @@ class MLSError(ValueError):
 
 
 @njit(cache=True)
-def _kernel_values(kernel_id, r, h, out):
-    """out[p] = w(r[p], h) for the kernel ``kernel_id`` (:data:`arlequin.sph.kernels.KERNEL_IDS`)."""
+def _kernel_values(kernel_id, r, h, out, dout):
+    """out[p] = w(r[p], h), dout[p] = dw/dr(r[p], h) for the kernel ``kernel_id``."""
     for p in range(r.shape[0]):
         out[p] = kernel_w(kernel_id, r[p], h)
+        dout[p] = kernel_dwdr(kernel_id, r[p], h)
 
 
 def mls_shape_functions(
@@ -110,8 +111,19 @@ def mls_shape_functions(
     h: float,
     kernel: str = "cubic_spline",
     rcond_min: float = RCOND_MIN,
-) -> sp.csr_matrix:
+    gradients: bool = False,
+):
     """First-order MLS shape functions M_j(x_i) of the particles at the given points.
+
+    With ``gradients``, also their full derivatives with respect to the evaluation point
+    (basis centre x0 held fixed, then x0 = x; gamma = A^-1 e_1, beta_j = A^-1 p_j):
+
+        d_k M_j = w_j beta_j[k+1] / h - w_j (d_k A gamma) . beta_j + (gamma . p_j) d_k w_j,
+        d_k A = sum_l p_l p_l^T d_k w_l,   d_k w_j = -w0'(r_j) (X_j - x)_k / r_j
+
+    (the derivative of p^T A^-1 p_j w_j with d A^-1 = -A^-1 dA A^-1; Belytschko, Krongauz,
+    Organ, Fleming & Krysl, Meshless methods: an overview, CMAME 139 (1996), section 3). They
+    sum to zero and reproduce the gradient of any linear field: sum_j d_k M_j X_j = e_k.
 
     Parameters
     ----------
@@ -131,6 +143,8 @@ def mls_shape_functions(
     scipy.sparse.csr_matrix (m, n)
         Row i holds M_j(x_i) for the particles j with w0(|x_i - X_j|, h) > 0, column indices
         sorted. Rows sum to 1 and reproduce linear fields: sum_j M_j(x) X_j = x.
+    tuple of three scipy.sparse.csr_matrix (m, n), only with ``gradients``
+        d M_j / d x_k (1/m) at the points, k = 0, 1, 2, with the sparsity of the values.
 
     Raises
     ------
@@ -150,31 +164,38 @@ def mls_shape_functions(
     support = KERNELS[kernel][2]
     m, n = points.shape[0], X.shape[0]
     if m == 0:
-        return sp.csr_matrix((0, n))
+        empty = sp.csr_matrix((0, n))
+        return (empty, (empty.copy(), empty.copy(), empty.copy())) if gradients else empty
 
     tree = cKDTree(X) if n > 0 else None
-    vals, cols, counts = [], [], []
+    vals, grads, cols, counts = [], [], [], []
     # Chunks over the points bound the memory of the pair arrays (~100 B per pair).
     for c0 in range(0, m, _CHUNK):
         c1 = min(m, c0 + _CHUNK)
-        v, j, cnt = _chunk_shape_functions(
-            points, c0, c1, X, tree, float(h), support, KERNEL_IDS[kernel], rcond_min
+        v, g, j, cnt = _chunk_shape_functions(
+            points, c0, c1, X, tree, float(h), support, KERNEL_IDS[kernel], rcond_min, gradients
         )
         vals.append(v)
+        grads.append(g)
         cols.append(j)
         counts.append(cnt)
     count = np.concatenate(counts)
     indptr = np.zeros(m + 1, dtype=np.int64)
     np.cumsum(count, out=indptr[1:])
-    return sp.csr_matrix((np.concatenate(vals), np.concatenate(cols), indptr), shape=(m, n))
+    col = np.concatenate(cols)
+    values = sp.csr_matrix((np.concatenate(vals), col, indptr), shape=(m, n))
+    if not gradients:
+        return values
+    g = np.concatenate(grads, axis=0)
+    return values, tuple(sp.csr_matrix((g[:, k].copy(), col, indptr), shape=(m, n)) for k in range(3))
 
 
 #: points per chunk in :func:`mls_shape_functions`
 _CHUNK = 20000
 
 
-def _chunk_shape_functions(points, c0, c1, X, tree, h, support, kernel_id, rcond_min):
-    """MLS values for points[c0:c1]: (values, particle ids, neighbour count per point).
+def _chunk_shape_functions(points, c0, c1, X, tree, h, support, kernel_id, rcond_min, gradients=False):
+    """MLS values for points[c0:c1]: (values, gradients or None, particle ids, neighbour count per point).
 
     Values and ids are ordered by point, then by particle id (a canonical CSR layout).
     """
@@ -192,9 +213,10 @@ def _chunk_shape_functions(points, c0, c1, X, tree, h, support, kernel_id, rcond
     d = X[pj] - pts[pi]  # (npair, 3), m
     r = np.sqrt(np.einsum("pk,pk->p", d, d))
     w = np.empty(r.shape[0])
-    _kernel_values(kernel_id, r, h, w)
+    dw = np.empty(r.shape[0])
+    _kernel_values(kernel_id, r, h, w, dw)
     keep = w > 0.0  # pairs on the support boundary carry no weight
-    pi, pj, d, w = pi[keep], pj[keep], d[keep], w[keep]
+    pi, pj, d, w, dw, r = pi[keep], pj[keep], d[keep], w[keep], dw[keep], r[keep]
     count = np.bincount(pi, minlength=m)
 
     # Moment matrices with the shifted, scaled basis p = [1, d/h].
@@ -225,5 +247,20 @@ def _chunk_shape_functions(points, c0, c1, X, tree, h, support, kernel_id, rcond
     rhs = np.zeros((m, 4, 1))
     rhs[:, 0, 0] = 1.0
     c = np.linalg.solve(A, rhs)[:, :, 0]
-    vals = w * np.einsum("pk,pk->p", P, c[pi])
-    return vals, pj, count
+    gp = np.einsum("pk,pk->p", P, c[pi])  # gamma . p_j
+    vals = w * gp
+    if not gradients:
+        return vals, None, pj, count
+    # d_k w_j = w0'(r) d r / d x_k = -w0'(r) d_k / r (zero at r = 0, where w0' = 0)
+    dwk = np.where(r[:, None] > 0.0, -dw[:, None] * d / np.where(r > 0.0, r, 1.0)[:, None], 0.0)
+    beta = np.linalg.solve(A[pi], P[:, :, None])[:, :, 0]  # (npair, 4) A^-1 p_j
+    grad = np.empty((pi.shape[0], 3))
+    for k in range(3):
+        dA = np.empty((m, 4, 4))
+        for a in range(4):
+            for b in range(a, 4):
+                dA[:, a, b] = np.bincount(pi, weights=dwk[:, k] * P[:, a] * P[:, b], minlength=m)
+                dA[:, b, a] = dA[:, a, b]
+        eta = np.einsum("iab,ib->ia", dA, c)  # d_k A gamma, per point
+        grad[:, k] = w * beta[:, k + 1] / h - w * np.einsum("pa,pa->p", eta[pi], beta) + gp * dwk[:, k]
+    return vals, grad, pj, count

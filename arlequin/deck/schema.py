@@ -686,7 +686,7 @@ class MaterialSpec(Spec):
     ``critical_damage`` to :data:`MAZARS_DEFAULTS`.
     """
 
-    model: _choice("elastic", "mazars", "rigid")
+    model: _choice("elastic", "neo_hookean", "mazars", "rigid")
     density: PositiveDensity
     young: PositivePressure | None = None
     poisson: _quantity("dimensionless", gt=-1.0, lt=0.5) = 0.0
@@ -704,7 +704,7 @@ class MaterialSpec(Spec):
     @model_validator(mode="after")
     def _check(self):
         problems = _Problems()
-        if self.model in ("elastic", "mazars") and self.young is None:
+        if self.model in ("elastic", "neo_hookean", "mazars") and self.young is None:
             problems.add("young", f"required key missing (for model {self.model})")
         if self.model == "mazars":
             if self.tensile_strength is None and self.kappa0 is None:
@@ -890,16 +890,22 @@ class CouplingSpec(Spec):
 
     ``overlap`` None means the intersection of the two parts (resolved by the model);
     ``weights`` None is resolved at load to :data:`DEFAULT_WEIGHTS` by part kind; ``gauss`` None
-    lets the model choose the quadrature of the coupling integrals.
+    lets the model choose the quadrature of the coupling integrals. ``operator`` is the coupling
+    bilinear form (``l2``: int lambda . u; ``h1``: int lambda . u + l^2 grad lambda : grad u);
+    ``length`` l (h1 only) None means the overlap's element size (resolved by the model).
     """
 
     parts: PartPair
     overlap: RegionSpec | None = None
     weights: dict[Name, _quantity("dimensionless", ge=0.0, le=1.0)] | None = None
     gauss: _integer(2) | None = None
+    operator: _choice("h1", "l2") = "h1"
+    length: PositiveLength | None = None
 
     @model_validator(mode="after")
     def _check(self):
+        if self.length is not None and self.operator != "h1":
+            raise _fail("only with operator: h1", self.length, ("length",))
         if self.weights is not None:
             if set(self.weights) != set(self.parts):
                 raise _fail(

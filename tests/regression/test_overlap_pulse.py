@@ -11,9 +11,10 @@ dispersion tail, which is as large as the reflection here (2.4-2.8 % of the peak
 peak at the same point.
 
 Targets (issue 4): reflection < 4 % at 1:1 and < 2 % at 1:2 and finer, transmission >= 99 % at
-1:2 and finer. The cases that miss are marked xfail (strict) with the measured figure; the
-causes are in benchmarks/overlap_pulse.md. A fix that meets a target turns its xfail into a
-failure that asks for the mark to go.
+1:2 and finer, with the default coupling form (h1). The paper's l2 form misses them at its
+weights 0.999/0.001: those cases are marked xfail (strict) with the measured figure; the causes
+are in benchmarks/overlap_pulse.md. A change that meets a target turns its xfail into a failure
+that asks for the mark to go.
 """
 
 from __future__ import annotations
@@ -30,14 +31,15 @@ T_TARGET = 0.99
 
 @pytest.fixture(scope="module")
 def measured():
-    """Measure each (ratio, weights) once; reference runs shared between the two weights."""
+    """Measure each (ratio, weights, operator) once; reference runs shared between them."""
     cache: dict = {}
     done: dict = {}
 
-    def get(ratio, weights):
-        if (ratio, weights) not in done:
-            done[(ratio, weights)] = measure(PulseScene(ratio=ratio, weights=weights), cache=cache)
-        return done[(ratio, weights)]
+    def get(ratio, weights, operator=None):
+        key = (ratio, weights, operator)
+        if key not in done:
+            done[key] = measure(PulseScene(ratio=ratio, weights=weights, operator=operator), cache=cache)
+        return done[key]
 
     return get
 
@@ -46,38 +48,45 @@ def _miss(figure: str, cause: str):
     return pytest.mark.xfail(strict=True, raises=AssertionError, reason=f"measured {figure}; {cause}")
 
 
-_JUNCTION = ("the 0.999/0.001 overlap reflects like a compliant layer ~0.2 element long "
-             "(R ~ dv/dt, R x pulse length constant); 0.5/0.5 meets the target")
+_L2 = ("the l2 form makes the overlap's edge node the L2 projection of the SPH field, off by "
+       "O(h^2 u''); with 0.999/0.001 that node hands the whole load to the SPH zone "
+       "(benchmarks/overlap_pulse.md); the default h1 form meets the target")
+# default coupling form (h1, length = the overlap's element size), both weights; the paper's
+# l2 form at its weights, kept as the documented reason for the default
 _R_CASES = [
-    pytest.param(1, PAPER, marks=_miss("5.07 %", _JUNCTION), id="1:1-0.999"),
-    pytest.param(1, HALF, id="1:1-0.5"),
-    pytest.param(2, PAPER, marks=_miss("3.24 %", _JUNCTION), id="1:2-0.999"),
-    pytest.param(2, HALF, id="1:2-0.5"),
-    pytest.param(4, PAPER, marks=_miss("2.64 %", _JUNCTION), id="1:4-0.999"),
-    pytest.param(4, HALF, id="1:4-0.5"),
+    pytest.param(1, PAPER, None, id="1:1-0.999"),
+    pytest.param(1, HALF, None, id="1:1-0.5"),
+    pytest.param(2, PAPER, None, id="1:2-0.999"),
+    pytest.param(2, HALF, None, id="1:2-0.5"),
+    pytest.param(4, PAPER, None, id="1:4-0.999"),
+    pytest.param(4, HALF, None, id="1:4-0.5"),
+    pytest.param(1, PAPER, "l2", marks=_miss("5.07 %", _L2), id="1:1-0.999-l2"),
+    pytest.param(2, PAPER, "l2", marks=_miss("3.24 %", _L2), id="1:2-0.999-l2"),
+    pytest.param(4, PAPER, "l2", marks=_miss("2.64 %", _L2), id="1:4-0.999-l2"),
+    pytest.param(2, HALF, "l2", id="1:2-0.5-l2"),
 ]
 
-_PEAK = "peak of the 10-element pulse lowered at 1:2 (99.6 % with a 20 mm pulse or 0.5 mm elements)"
 _T_CASES = [
-    pytest.param(2, PAPER, marks=_miss("98.88 %", _PEAK), id="1:2-0.999"),
-    pytest.param(2, HALF, marks=_miss("98.94 %", _PEAK), id="1:2-0.5"),
-    pytest.param(4, PAPER, id="1:4-0.999"),
-    pytest.param(4, HALF, id="1:4-0.5"),
+    pytest.param(2, PAPER, None, id="1:2-0.999"),
+    pytest.param(2, HALF, None, id="1:2-0.5"),
+    pytest.param(4, PAPER, None, id="1:4-0.999"),
+    pytest.param(4, HALF, None, id="1:4-0.5"),
+    pytest.param(2, PAPER, "l2", marks=_miss("98.88 %", _L2), id="1:2-0.999-l2"),
 ]
 
 
-@pytest.mark.parametrize(("ratio", "weights"), _R_CASES)
-def test_overlap_reflects_less_than_target_share_of_the_incident_pulse(measured, ratio, weights):
-    r = measured(ratio, weights)
-    print(f"1:{ratio} {weights}: R = {r.reflection:.4%} (tail removed {r.mean['tail']:.2%}), "
+@pytest.mark.parametrize(("ratio", "weights", "operator"), _R_CASES)
+def test_overlap_reflects_less_than_target_share_of_the_incident_pulse(measured, ratio, weights, operator):
+    r = measured(ratio, weights, operator)
+    print(f"1:{ratio} {weights} {operator or 'default'}: R = {r.reflection:.4%} (tail removed {r.mean['tail']:.2%}), "
           f"T = {r.transmission:.4%}, dt = {r.dt:.4g} s")
     assert r.reflection < R_TARGET[ratio]
 
 
-@pytest.mark.parametrize(("ratio", "weights"), _T_CASES)
-def test_overlap_transmits_at_least_99_percent_of_the_pulse_peak(measured, ratio, weights):
-    r = measured(ratio, weights)
-    print(f"1:{ratio} {weights}: T = {r.transmission:.4%} (T at overlap end {r.T_entry:.4%})")
+@pytest.mark.parametrize(("ratio", "weights", "operator"), _T_CASES)
+def test_overlap_transmits_at_least_99_percent_of_the_pulse_peak(measured, ratio, weights, operator):
+    r = measured(ratio, weights, operator)
+    print(f"1:{ratio} {weights} {operator or 'default'}: T = {r.transmission:.4%} (T at overlap end {r.T_entry:.4%})")
     assert r.transmission >= T_TARGET
 
 
@@ -89,7 +98,7 @@ def test_coupled_pulse_run_conserves_energy_so_no_amplitude_is_lost_to_drift(mea
 
 
 @pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="measured 6.97 % (0.00 % with hex8_full): the overlap feeds the SPH zone's lateral "
+                   reason="measured 6.78 % (6.97 % with l2; 0.00 % with hex8_full): the overlap feeds the SPH zone's lateral "
                           "breathing into the FE, where it travels as the u_y ~ xi*eta hourglass mode")
 def test_overlap_sends_no_lateral_motion_into_the_fe_zone(measured):
     # nu = 0: the exact answer and the FE reference have v_y = 0 (to round-off) everywhere; 1 %
@@ -100,8 +109,9 @@ def test_overlap_sends_no_lateral_motion_into_the_fe_zone(measured):
 
 
 @pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="measured 15.05 % at the centre node line against 2.34 % for the section mean: "
-                          "FE hourglass modes (19.9 % with FE hourglass 0, 8.9 % with 0.2, none with hex8_full)")
+                   reason="measured 13.95 % at the centre node line against 1.34 % for the section mean "
+                          "(l2: 15.05 / 2.34 %): FE hourglass modes (l2: 19.9 % with FE hourglass 0, "
+                          "8.9 % with 0.2, none with hex8_full)")
 def test_overlap_excites_no_fe_hourglass_mode_in_a_two_by_two_element_section():
     # 2 x 2 cubic hex8_reduced elements across the section, 1:2, paper weights: the section
     # centre sees the mean wave plus any hourglass mode (the quarter points filter them out)

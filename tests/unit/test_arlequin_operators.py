@@ -44,8 +44,9 @@ def hex_volumes(X, conn):
     return np.linalg.det(J) @ w
 
 
-def model(alpha_fe=0.001, distort=0.0, affine=None, spacing=S, fixed_fe=None, fixed_sph=None, **kw):
-    """Build the test coupling; returns (coupling, dict of arrays)."""
+def model(alpha_fe=0.001, distort=0.0, affine=None, spacing=S, fixed_fe=None, fixed_sph=None,
+          operator="l2", **kw):
+    """Build the test coupling (the l2 form of METHOD.md §3 unless said); returns (coupling, dict of arrays)."""
     fe_X, conn = box_mesh((6, 2, 2), (0.0, 0.0, 0.0), (3.0, 1.0, 1.0))
     nx = int(round(3.0 / spacing))
     ns = int(round(1.0 / spacing))
@@ -71,7 +72,7 @@ def model(alpha_fe=0.001, distort=0.0, affine=None, spacing=S, fixed_fe=None, fi
     ff = np.zeros((len(fe_X), 3), bool) if fixed_fe is None else fixed_fe(fe_X)
     fs = np.zeros((len(sph_X), 3), bool) if fixed_sph is None else fixed_sph(sph_X)
     h = 1.3 * spacing
-    c = Coupling.build(fe_X, conn, overlap, sph_X, h, "cubic_spline", m_fe, m_sph, ff, fs, **kw)
+    c = Coupling.build(fe_X, conn, overlap, sph_X, h, "cubic_spline", m_fe, m_sph, ff, fs, operator=operator, **kw)
     return c, dict(
         fe_X=fe_X, conn=conn, overlap=overlap, sph_X=sph_X, m_fe=m_fe, m_sph=m_sph, ff=ff, fs=fs
     )

@@ -178,6 +178,7 @@ def test_effective_settings_are_json_and_contain_the_defaults(tmp_path):
     assert settings["output"]["energy"] == {"every": None}
     assert settings["initial"][0]["velocity"] == ["exp(-0.025*(x*1000 - 18)**2)", 0.0, 0.0]
     assert settings["couplings"][0]["gauss"] is None
+    assert settings["couplings"][0]["operator"] == "h1" and settings["couplings"][0]["length"] is None
     assert set(settings) == {
         "title", "materials", "parts", "couplings", "initial", "constraints", "loads",
         "contacts", "time", "output", "reference",
@@ -259,6 +260,12 @@ BAD_DECKS = [
      "couplings.0.weights", "weights:", "must sum to 1, got 0.901"),
     ("weight_outside_unit_interval", ("bar_sph: 0.999, bar_fe: 0.001", "bar_sph: 1.5, bar_fe: 0.001"),
      "couplings.0.weights.bar_sph", "weights:", "must be in [0, 1], got 1.5"),
+    ("coupling_length_without_h1", ("weights: {bar_sph: 0.999, bar_fe: 0.001}",
+     "weights: {bar_sph: 0.999, bar_fe: 0.001}\n    operator: l2\n    length: 1 mm"),
+     "couplings.0.length", "length: 1 mm", "only with operator: h1, got 0.001"),
+    ("unknown_coupling_operator", ("weights: {bar_sph: 0.999, bar_fe: 0.001}",
+     "weights: {bar_sph: 0.999, bar_fe: 0.001}\n    operator: h2"),
+     "couplings.0.operator", "operator: h2", 'must be one of h1 | l2, got "h2"'),
     ("unknown_material", ("material: concrete\n    mesh", "material: steel\n    mesh"),
      "parts.bar_fe.material", "material: steel", 'unknown material (materials: concrete), got "steel"'),
     ("length_given_a_pressure", ("spacing: 0.25 mm", "spacing: 30 GPa"), "parts.bar_sph.spacing",

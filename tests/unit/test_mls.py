@@ -134,3 +134,42 @@ def test_point_outside_every_support_raises_mls_error_with_zero_neighbours():
     with pytest.raises(MLSError) as info:
         mls_shape_functions(np.array([[1.0, 1.0, 1.0]]), jittered_block(), H)
     assert info.value.neighbour_count == 0
+
+
+@pytest.mark.parametrize("kernel", sorted(KERNELS))
+def test_mls_gradients_reproduce_the_gradient_of_linear_fields_and_sum_to_zero(kernel):
+    # Differentiating sum_j M_j = 1 and sum_j M_j X_j = x: sum_j dM_j = 0 and
+    # sum_j dM_j X_j = I at every regular point, one-sided neighbourhoods included.
+    X = jittered_block()
+    pts = evaluation_points()
+    _, grads = mls_shape_functions(pts, X, H, kernel, gradients=True)
+    rng = np.random.default_rng(5)
+    G = rng.normal(size=(3, 3)) / S
+    c = rng.normal(size=3)
+    u = X @ G.T + c
+    for k in range(3):
+        scale = abs(grads[k]).sum(axis=1).max()  # the size of the terms that cancel
+        assert np.abs(grads[k] @ np.ones(len(X))).max() <= 1e-13 * scale
+        assert np.abs(grads[k] @ u - G[:, k]).max() <= 1e-12 * np.abs(G).max()
+
+
+def test_mls_gradients_are_the_derivatives_of_the_shape_functions():
+    # central differences of M_j(x) with step 1e-4 h: truncation ~ (1e-4)^2 of the second
+    # derivative scale, round-off ~ eps / 1e-4; both far below 1e-6 of max |dM|
+    X = jittered_block()
+    pts = evaluation_points()[:80]
+    _, grads = mls_shape_functions(pts, X, H, "cubic_spline", gradients=True)
+    step = 1e-4 * H
+    for k in range(3):
+        e = np.zeros(3)
+        e[k] = step
+        fd = (mls_shape_functions(pts + e, X, H) - mls_shape_functions(pts - e, X, H)) / (2 * step)
+        assert abs(fd - grads[k]).max() <= 1e-6 * abs(grads[k]).max()
+
+
+def test_mls_gradients_share_the_sparsity_of_the_values():
+    X = jittered_block()
+    pts = evaluation_points()[:50]
+    M, grads = mls_shape_functions(pts, X, H, gradients=True)
+    for g in grads:
+        assert np.array_equal(g.indptr, M.indptr) and np.array_equal(g.indices, M.indices)
