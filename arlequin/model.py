@@ -61,6 +61,11 @@ class ZoneState:
         False on fixed, symmetry or prescribed components.
     minv : (n, 3) float64, 1/kg
         1/mass on free components, 0 elsewhere.
+    a_kick : (n, 3) float64, m/s^2
+        The acceleration the kick v += dt a_kick applies: w a with the subcycling kick weight w
+        (arlequin/subcycling.py); the same array as ``a`` when the zone is not subcycled.
+    subcycle : Subcycle | None
+        The nodal partition of a subcycled FE zone.
     """
 
     name: str
@@ -78,6 +83,12 @@ class ZoneState:
     minv: np.ndarray
     spacing: float
     node_sets: dict = field(default_factory=dict)
+    a_kick: np.ndarray | None = None
+    subcycle: object = None
+
+    def __post_init__(self):
+        if self.a_kick is None:
+            self.a_kick = self.a
 
     @property
     def n(self) -> int:
@@ -148,6 +159,13 @@ class Model:
     dt: float
     n_steps: int
     warnings: list
+    #: fine steps per coarse step of the subcycled FE zones (1: no subcycling)
+    substeps: int = 1
+
+    def subcycling(self) -> dict:
+        """The subcycling ratio and each subcycled zone's partition sizes (for summary.json)."""
+        return {"substeps": self.substeps, "coarse_dt": self.substeps * self.dt,
+                "zones": {z.name: z.subcycle.sizes() for z in self.zones if z.subcycle is not None}}
 
     def sizes(self) -> dict:
         out = {"nodes": 0, "elements": 0, "particles": 0, "neighbours": 0, "multipliers": 0}
@@ -458,7 +476,43 @@ def build_model(deck) -> Model:
         n_steps = min(n_steps, int(deck.time.max_steps))
     if dt > dt_stable:
         warnings.append(f"dt = {dt:.4g} s exceeds the stable estimate {dt_stable:.4g} s")
-    return Model(zones, couplings, prescribed, loads, gravity, probes, dt_stable, dt, n_steps, warnings)
+    substeps = 1
+    if deck.time.subcycling:
+        substeps, n_steps = _subcycle(deck, zones, couplings, prescribed, dts, dt, n_steps)
+    return Model(zones, couplings, prescribed, loads, gravity, probes, dt_stable, dt, n_steps, warnings, substeps)
+
+
+def _subcycle(deck, zones, couplings, prescribed, dts, dt, n_steps) -> tuple[int, int]:
+    """Partition every coupled FE zone for one common ratio m (arlequin/subcycling.py).
+
+    m = min over those zones of max(1, floor(safety dt_zone / dt)); the step count is rounded
+    up to a multiple of m (down, to at least m, under time.max_steps) so the run ends at a
+    coarse time. Returns (m, n_steps).
+    """
+    from arlequin.subcycling import Subcycle, substep_ratio
+
+    coupled = sorted({c.fe for c in couplings})
+    if not coupled:
+        return 1, n_steps
+    for zi in coupled:
+        mat = zones[zi].physics.material
+        if mat.n_state:
+            raise DeckError([_issue(deck, "time.subcycling", True, (
+                f"part {zones[zi].name} has a material with history variables ({mat.n_state}); "
+                "subcycling evaluates the elements near the overlap twice per coarse step and needs a "
+                "material without history"))])
+    m = min(substep_ratio(float(deck.time.safety), dts[zi], dt) for zi in coupled)
+    for zi in coupled:
+        z = zones[zi]
+        overlap = np.unique(np.concatenate([c.overlap_elements for c in couplings if c.fe == zi]))
+        held = [p.index for p in prescribed if p.zone == zi]
+        held = np.unique(np.concatenate(held)) if held else np.zeros(0, dtype=np.int64)
+        z.subcycle = Subcycle.build(z, overlap, held, m)
+        z.a_kick = np.zeros_like(z.a)
+    n_steps = -(-n_steps // m) * m
+    if deck.time.max_steps is not None:
+        n_steps = min(n_steps, max(m, int(deck.time.max_steps) // m * m))
+    return m, n_steps
 
 
 def _point_probe(spec, comp, zones, geom, name_to_zone, deck):

@@ -89,6 +89,7 @@ def run_deck(deck, out_dir: Path | None = None, quiet: bool = False) -> dict:
         "dt_stable": model.dt_stable,
         "safety": model.dt / model.dt_stable,
         "steps": model.n_steps,
+        "subcycling": model.subcycling(),
         "finished": False,
         "warnings": list(model.warnings),
     }

@@ -83,18 +83,38 @@ def _external_forces(model, t: float) -> None:
         z.f_ext[load.index] += load.share[:, None] * (load.force * load.history.value(t))[None, :]
 
 
-def _internal_forces(model, dt: float, timer: PhaseTimer) -> None:
+def _internal_forces(model, dt: float, timer: PhaseTimer, full: bool = True) -> None:
+    """F_int at the current u; a subcycled FE zone evaluates only its E_small elements unless ``full``."""
     for z in model.zones:
         if z.kind == "fe":
-            z.physics.internal_forces(z.u, dt, z.f_int)
+            if full or z.subcycle is None:
+                # a subcycled zone's full evaluation closes a coarse step of m fine ones
+                z.physics.internal_forces(z.u, dt if z.subcycle is None else model.substeps * dt, z.f_int)
+            else:
+                z.subcycle.internal_forces(z.u, dt, z.f_int)
             timer.lap("fe_forces")
         else:
             z.physics.internal_forces(z.u, z.v, dt, z.f_int)
             timer.lap("sph_forces")
 
 
-def _accelerations(model, t_half_next: float, dt: float, timer: PhaseTimer) -> None:
-    """Free accelerations, prescribed components, then the multiplier correction."""
+def _check_elements(model, step: int, t: float, dt: float, full: bool) -> None:
+    for z in model.zones:
+        if z.kind == "fe":
+            phys = z.physics if full or z.subcycle is None else z.subcycle.physics
+            det, elem = phys.min_det_F()
+            if det <= 0.0:
+                if phys is not z.physics:
+                    elem = int(z.subcycle.small_elements[elem])
+                raise _diagnose(model, step, t, dt, f"element {elem} of {z.name} inverted (det F = {det:.3g})")
+
+
+def _accelerations(model, t_half_next: float, dt: float, timer: PhaseTimer, coarse: bool = True) -> None:
+    """Free accelerations, prescribed components, the multiplier correction, the kick weights.
+
+    ``coarse``: the accelerations are those of a coarse time, where the L nodes of subcycled
+    zones are kicked (w = m) too.
+    """
     for z in model.zones:
         free_acceleration(z.f_ext, z.f_int, z.minv, z.a)
     for p in model.prescribed:
@@ -107,6 +127,9 @@ def _accelerations(model, t_half_next: float, dt: float, timer: PhaseTimer) -> N
         c.operator.correct(zf.a, zs.a, zf.v, zs.v, dt)
     if model.couplings:
         timer.lap("coupling")
+    for z in model.zones:
+        if z.subcycle is not None:
+            z.subcycle.kick_acceleration(coarse, z.a, z.a_kick)
 
 
 def _reaction_forces(model, f_eff: list) -> None:
@@ -146,10 +169,13 @@ def run(model, observer, progress=None) -> dict:
     """Integrate the model from t = 0 to n_steps * dt.
 
     ``observer.sample(step, t, model, balance, dt)`` is called at t^n before each step (with
-    u^n, v^{n-1/2}, a^n, so v^n = v^{n-1/2} + dt/2 a^n) and once at the end.
+    u^n, v^{n-1/2}, a^n and the kick acceleration a_kick^n, so v^n = v^{n-1/2} + dt/2 a_kick^n)
+    and once at the end. With subcycling (model.substeps = m > 1) it is called at the coarse
+    times only (step % m == 0), where every node is synchronised.
     Returns the phase timers and counters; raises :class:`Instability`.
     """
     dt = model.dt
+    m = model.substeps
     timer = PhaseTimer()
     bal = Balance()
     zones = model.zones
@@ -158,7 +184,7 @@ def run(model, observer, progress=None) -> dict:
     visc_old = [np.zeros_like(z.f_int) if z.kind == "sph" else None for z in zones]
     em = np.zeros(4)
 
-    # a^0 from the initial state
+    # a^0 from the initial state (t = 0 is a coarse time)
     _internal_forces(model, dt, timer)
     _external_forces(model, 0.0)
     _accelerations(model, 0.5 * dt, dt, timer)
@@ -170,61 +196,64 @@ def run(model, observer, progress=None) -> dict:
     total0 = None
     row_scale = [float(np.max(abs(c.operator.L_fe).sum(axis=1))) for c in model.couplings]
     speed = max((float(np.max(np.linalg.norm(z.v, axis=1), initial=0.0)) for z in zones), default=0.0)
+    residual = 0.0
     t = 0.0
     for step in range(model.n_steps + 1):
         t = step * dt
-        # observe: energies and probes at t^n
-        bal.kinetic = 0.0
-        bal.momentum[:] = 0.0
-        for z in zones:
-            leapfrog_energy_momentum(z.v, z.a, z.mass, dt, em)
-            bal.kinetic += em[0]
-            bal.momentum += em[1:]
-        bal.internal = sum(z.physics.strain_energy() for z in zones)
-        bal.hourglass = sum(z.physics.hourglass_energy() for z in zones)
-        # constraint residual relative to (integral of N_a) x (the largest speed so far)
-        bal.residual = max((c.operator.last_residual / (rs * max(speed, 1e-300))
-                            for c, rs in zip(model.couplings, row_scale)), default=0.0)
-        total = bal.total
-        if total0 is None:
-            total0 = total
-        # the energy put in so far (initial energy, work of the loads and supports): a stored or
-        # kinetic energy beyond it is not physics
-        energy_scale = max(energy_scale, abs(total0) + abs(bal.external_work))
-        # (not at t = 0: under a step load the leapfrog product there is -dt^2/8 a.m a, by construction)
-        if energy_scale > 0 and step > 0:
-            if bal.kinetic < -NEGATIVE_KINETIC * energy_scale:
-                raise _diagnose(model, step, t, dt, "the leapfrog kinetic energy went negative "
-                                f"({bal.kinetic / energy_scale:.3g} of the energy put in): velocities flip sign every step")
-            if not abs(total - total0) <= ENERGY_BOUND * energy_scale:  # NaN included
-                raise _diagnose(model, step, t, dt, f"the energy error grew to {abs(total - total0) / energy_scale:.3g} of the energy put in")
-            if bal.internal + bal.hourglass > (1.0 + ENERGY_BOUND) * energy_scale + abs(bal.coupling_work):
-                raise _diagnose(model, step, t, dt, f"the stored energy grew to {(bal.internal + bal.hourglass) / energy_scale:.3g} "
-                                "of the energy put in")
-        observer.sample(step, t, model, bal, dt)
-        timer.lap("observe")
-        if progress is not None:
-            progress(step, t)
+        # the constraint residual, relative to (integral of N_a) x (the largest speed so far),
+        # is checked at every fine step; the rest of the balance at the (coarse) sampling times
+        residual = max(residual, max((c.operator.last_residual / (rs * max(speed, 1e-300))
+                                      for c, rs in zip(model.couplings, row_scale)), default=0.0))
+        if step % m == 0:
+            # observe: energies and probes at t^n (leapfrog product with the kick acceleration)
+            bal.kinetic = 0.0
+            bal.momentum[:] = 0.0
+            for z in zones:
+                leapfrog_energy_momentum(z.v, z.a_kick, z.mass, dt, em)
+                bal.kinetic += em[0]
+                bal.momentum += em[1:]
+            bal.internal = sum(z.physics.strain_energy() for z in zones)
+            bal.hourglass = sum(z.physics.hourglass_energy() for z in zones)
+            # the largest residual since the last sample
+            bal.residual = residual
+            residual = 0.0
+            total = bal.total
+            if total0 is None:
+                total0 = total
+            # the energy put in so far (initial energy, work of the loads and supports): a stored
+            # or kinetic energy beyond it is not physics
+            energy_scale = max(energy_scale, abs(total0) + abs(bal.external_work))
+            # (not at t = 0: under a step load the leapfrog product there is -dt^2/8 a.m a, by construction)
+            if energy_scale > 0 and step > 0:
+                if bal.kinetic < -NEGATIVE_KINETIC * energy_scale:
+                    raise _diagnose(model, step, t, dt, "the leapfrog kinetic energy went negative "
+                                    f"({bal.kinetic / energy_scale:.3g} of the energy put in): velocities flip sign every step")
+                if not abs(total - total0) <= ENERGY_BOUND * energy_scale:  # NaN included
+                    raise _diagnose(model, step, t, dt, f"the energy error grew to {abs(total - total0) / energy_scale:.3g} of the energy put in")
+                if bal.internal + bal.hourglass > (1.0 + ENERGY_BOUND) * energy_scale + abs(bal.coupling_work):
+                    raise _diagnose(model, step, t, dt, f"the stored energy grew to {(bal.internal + bal.hourglass) / energy_scale:.3g} "
+                                    "of the energy put in")
+            observer.sample(step, t, model, bal, dt)
+            timer.lap("observe")
+            if progress is not None:
+                progress(step, t)
         if step == model.n_steps:
             break
-        # 1. v^{n+1/2} = v^{n-1/2} + dt a^n ;  u^{n+1} = u^n + dt v^{n+1/2}
+        # 1. v^{n+1/2} = v^{n-1/2} + dt w a^n ;  u^{n+1} = u^n + dt v^{n+1/2}  (w a = a_kick: w = 1 unless subcycled)
         for z in zones:
-            vmax2 = kick_drift(z.u, z.v, z.a, dt)
+            vmax2 = kick_drift(z.u, z.v, z.a_kick, dt)
             if not math.isfinite(vmax2):
                 raise _diagnose(model, step + 1, t + dt, dt, "a velocity became non-finite")
             speed = max(speed, math.sqrt(vmax2))
         timer.lap("integrate")
-        # 2. internal forces F_int^{n+1} from u^{n+1} (FE elements, SPH particles, materials)
-        _internal_forces(model, dt, timer)
-        for z in zones:
-            if z.kind == "fe":
-                det, elem = z.physics.min_det_F()
-                if det <= 0.0:
-                    raise _diagnose(model, step + 1, t + dt, dt, f"element {elem} of {z.name} inverted (det F = {det:.3g})")
+        # 2. internal forces F_int^{n+1} from u^{n+1} (all elements at a coarse time, else E_small of subcycled zones)
+        coarse = (step + 1) % m == 0
+        _internal_forces(model, dt, timer, coarse)
+        _check_elements(model, step + 1, t + dt, dt, coarse)
         # 3. external forces and free accelerations a* = m^-1 (F_ext - F_int)
         _external_forces(model, t + dt)
-        # 4-5. multipliers B lambda = W and corrected accelerations (in _accelerations)
-        _accelerations(model, t + 1.5 * dt, dt, timer)
+        # 4-5. multipliers B lambda = W, corrected accelerations, kick weights (in _accelerations)
+        _accelerations(model, t + 1.5 * dt, dt, timer, coarse)
         # work of the external forces, the viscosity and the coupling over the step
         _reaction_forces(model, work_ext_new)
         for zi, z in enumerate(zones):

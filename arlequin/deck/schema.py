@@ -224,6 +224,17 @@ def _integer(ge: int | None = None):
     return Annotated[int, BeforeValidator(convert)]
 
 
+def _flag():
+    rule = "must be true or false"
+
+    def check(value):
+        if not isinstance(value, bool):
+            raise _fail(rule, value)
+        return value
+
+    return Annotated[bool, BeforeValidator(check)]
+
+
 def _choice(*options: str):
     rule = "must be one of " + " | ".join(options)
 
@@ -1039,13 +1050,15 @@ class ContactSpec(Spec):
 class TimeSpec(Spec):
     """Time integration: run to ``end`` (s) with dt = ``safety`` x stable dt, or the fixed ``dt``.
 
-    ``safety`` above 1 is accepted (the solver diagnoses the instability).
+    ``safety`` above 1 is accepted (the solver diagnoses the instability). ``subcycling`` lets
+    each coupled FE zone step its bulk at m x dt (nodal partition, arlequin/subcycling.py).
     """
 
     end: PositiveTime
     safety: Positive = 0.9
     dt: PositiveTime | None = None
     max_steps: _integer(1) | None = None
+    subcycling: _flag() = False
 
 
 # --- output ------------------------------------------------------------------------------------

@@ -174,7 +174,7 @@ def test_effective_settings_are_json_and_contain_the_defaults(tmp_path):
     assert settings["parts"]["bar_fe"]["hourglass"] == 0.05
     assert settings["parts"]["bar_sph"]["kernel"] == "cubic_spline"
     assert settings["parts"]["bar_sph"]["viscosity"] == {"linear": 0.06, "quadratic": 1.5}
-    assert settings["time"] == {"end": 2.5e-5, "safety": 0.8, "dt": 1e-8, "max_steps": None}
+    assert settings["time"] == {"end": 2.5e-5, "safety": 0.8, "dt": 1e-8, "max_steps": None, "subcycling": False}
     assert settings["output"]["energy"] == {"every": None}
     assert settings["initial"][0]["velocity"] == ["exp(-0.025*(x*1000 - 18)**2)", 0.0, 0.0]
     assert settings["couplings"][0]["gauss"] is None
