@@ -84,27 +84,73 @@ def main():
         for k in (1, 2, 5):
             s = run([f"parts.bar_sph.spacing={1e-3 / k!r}", "time.subcycling=true", f"time.safety={safety}"])
             print(accuracy_row(f"1:{k}, safety {safety}", s), flush=True)
-    for k in (2, 3, 5):
+    for k in (2, 3):
         s = run([f"parts.bar_sph.spacing={1e-3 / k!r}", "time.subcycling=true", "time.end=220e-6"])
         print(accuracy_row(f"1:{k}, 220 us", s), flush=True)
 
 
 def scan():
-    """Ratios m = 2 .. 8 at 1:2, 220 us: fine step (coarse safety) dt_FE / m, coarse safety 0.9 | 0.98."""
-    print("\n## Ratio scan at 1:2, 220 us: time.dt = safety dt_FE / m\n")
+    """Ratios m = 2 .. 8 at 1:2, 66 us: fine step dt = 0.98 dt_FE / m, coarse FE Courant 0.98."""
+    print("\n## Ratio scan at 1:2, 66 us: time.dt = 0.98 dt_FE / m\n")
     print("| run | m | FE Courant | steps | t1 (us) | t2 (us) | v1 (m/s) | v2 (m/s) | energy err / peak K "
           "| momentum max / end | max residual | loop (s) |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
-    for safety in (0.9, 0.98):
-        for m in range(2, 9):
-            s = run(["parts.bar_sph.spacing=5e-4", "time.subcycling=true", "time.end=220e-6",
-                     f"time.safety={safety}", f"time.dt={float(safety * DT_FE / m)!r}"])
-            print(accuracy_row(f"1:2, safety {safety}, m = {m}", s), flush=True)
+    for m in (2, 4, 6, 8):
+        s = run(["parts.bar_sph.spacing=5e-4", "time.subcycling=true", "time.end=66e-6",
+                 "time.safety=0.98", f"time.dt={float(0.98 * DT_FE / m)!r}"])
+        print(accuracy_row(f"1:2, safety 0.98, m = {m}", s), flush=True)
+
+
+def fe_only():
+    """The FE bar alone (bar_fe.yaml, 36 mm) with an artificial small-step patch, dT = 0.9 dt_FE.
+
+    Isolates the two-rate scheme from the coupling: the "overlap" elements are those with a
+    centroid in [lo, hi] mm, S and E_small are built around them as for a coupling.
+    """
+    from arlequin.deck import load_deck
+    from arlequin.extrema import find_extrema
+    from arlequin.model import build_model
+    from arlequin.observers import probe_value
+    from arlequin.solver import run as solve
+    from arlequin.subcycling import Subcycle
+
+    class Obs:
+        def __init__(self):
+            self.t, self.y, self.e, self.k = [], [], [], []
+
+        def sample(self, step, t, model, bal, dt, last=False):
+            self.t.append(t)
+            self.y.append(probe_value(model.probes[0], model.zones[0], dt))
+            self.e.append(bal.total)
+            self.k.append(bal.kinetic)
+
+    print("\n## FE bar alone with a small-step patch (no coupling), coarse step 0.9 dt_FE\n")
+    print("| patch (mm) | m | fine Courant | t1 | t2 | v1 | v2 | energy err / peak K |")
+    print("|---|---|---|---|---|---|---|---|")
+    for m, lo, hi in ((1, 0, 0), (3, 0, 0), (3, 23, 25), (3, 10, 12), (5, 23, 25)):
+        model = build_model(load_deck(DECKS / "bar_fe.yaml", [f"time.dt={float(0.9 * DT_FE / m)!r}", "output.fields=null"]))
+        z = model.zones[0]
+        if hi > lo:
+            c = z.physics.element_centroids()[:, 0] * 1e3
+            z.subcycle = Subcycle.build(z, np.flatnonzero((c > lo) & (c < hi)), np.zeros(0, dtype=np.int64), m)
+            z.a_kick = np.zeros_like(z.a)
+            model.substeps = m
+            model.n_steps = -(-model.n_steps // m) * m
+        obs = Obs()
+        solve(model, obs)
+        (e1, e2) = find_extrema(np.array(obs.t), np.array(obs.y), 2)
+        err = np.max(np.abs(np.array(obs.e) - obs.e[0])) / max(obs.k)
+        patch = f"[{lo}, {hi}]" if hi > lo else "none (single rate)"
+        print(f"| {patch} | {m if hi > lo else 1} | {0.9 / m:.2f} | {pct(e1.time, T1)} | {pct(e2.time, 2 * T1)} "
+              f"| {e1.value:.4f} | {e2.value:.4f} | {err:.2e} |", flush=True)
 
 
 if __name__ == "__main__":
     if sys.argv[1:] == ["--scan"]:
         scan()
+    elif sys.argv[1:] == ["--fe-only"]:
+        fe_only()
     else:
         main()
         scan()
+        fe_only()
