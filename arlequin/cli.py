@@ -103,6 +103,8 @@ def validate_cmd(deck, overrides, no_estimate, recalibrate):
     click.echo(f"  dt stable    {model.dt_stable:.4e} s")
     click.echo(f"  dt           {model.dt:.4e} s ({model.dt / model.dt_stable:.3g} x stable)")
     click.echo(f"  steps        {model.n_steps}")
+    if model.substeps > 1:
+        click.echo(f"  subcycling   m = {model.substeps}: coupled FE bulk at {model.substeps * model.dt:.4e} s")
     feat = cost.features(d, model)
     n_hist = feat["probe_samples"] * (feat["probes"] + 1)
     click.echo(f"  memory       {(cost.memory_bytes(model) + 32 * n_hist) / 2**20:.1f} MiB "

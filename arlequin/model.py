@@ -61,11 +61,9 @@ class ZoneState:
         False on fixed, symmetry or prescribed components.
     minv : (n, 3) float64, 1/kg
         1/mass on free components, 0 elsewhere.
-    a_kick : (n, 3) float64, m/s^2
-        The acceleration the kick v += dt a_kick applies: w a with the subcycling kick weight w
-        (arlequin/subcycling.py); the same array as ``a`` when the zone is not subcycled.
     subcycle : Subcycle | None
-        The nodal partition of a subcycled FE zone.
+        The partition of a subcycled FE zone; its ``a`` is then the kick acceleration of the step
+        (arlequin/subcycling.py).
     """
 
     name: str
@@ -83,12 +81,7 @@ class ZoneState:
     minv: np.ndarray
     spacing: float
     node_sets: dict = field(default_factory=dict)
-    a_kick: np.ndarray | None = None
     subcycle: object = None
-
-    def __post_init__(self):
-        if self.a_kick is None:
-            self.a_kick = self.a
 
     @property
     def n(self) -> int:
@@ -509,7 +502,6 @@ def _subcycle(deck, zones, couplings, prescribed, dts, dt, n_steps) -> tuple[int
         held = [p.index for p in prescribed if p.zone == zi]
         held = np.unique(np.concatenate(held)) if held else np.zeros(0, dtype=np.int64)
         z.subcycle = Subcycle.build(z, overlap, held, m)
-        z.a_kick = np.zeros_like(z.a)
     n_steps = -(-n_steps // m) * m
     if deck.time.max_steps is not None:
         n_steps = min(n_steps, max(m, int(deck.time.max_steps) // m * m))

@@ -1,10 +1,9 @@
 """Sampling during a run: probes, energy balance rows and field frames.
 
 The :class:`Recorder` is the solver's observer. It reads the state at t^n (u^n, v^{n-1/2},
-a^n and the kick acceleration a_kick^n, so v^n = v^{n-1/2} + dt/2 a_kick^n, the average of the
-two half-step velocities; a_kick is a except on the coarse-step nodes of a subcycled zone,
-arlequin/subcycling.py) and hands rows and frames to the writers; it does no physics beyond
-interpolation.
+a^n, so v^n = v^{n-1/2} + dt/2 a^n, the average of the two half-step velocities; on the coarse
+nodes of a subcycled zone a^n is the kick acceleration of the coarse time, arlequin/subcycling.py)
+and hands rows and frames to the writers; it does no physics beyond interpolation.
 """
 
 from __future__ import annotations
@@ -22,7 +21,7 @@ def probe_value(probe, zone, dt: float) -> float:
     if probe.quantity == "displacement":
         q = zone.u[probe.index]
     elif probe.quantity == "velocity":
-        q = zone.v[probe.index] + 0.5 * dt * zone.a_kick[probe.index]
+        q = zone.v[probe.index] + 0.5 * dt * zone.a[probe.index]
     elif probe.quantity == "acceleration":
         q = zone.a[probe.index]
     else:  # force: internal (resisting) force, e.g. a support reaction
@@ -42,7 +41,7 @@ def zone_fields(zone, variables, dt: float) -> dict:
         if var == "displacement":
             out[var] = zone.u
         elif var == "velocity":
-            out[var] = zone.v + 0.5 * dt * zone.a_kick
+            out[var] = zone.v + 0.5 * dt * zone.a
         elif var == "acceleration":
             out[var] = zone.a
         elif var == "stress":

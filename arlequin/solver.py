@@ -72,8 +72,11 @@ class PhaseTimer:
         self._t = now
 
 
-def _external_forces(model, t: float) -> None:
-    """F_ext at time t: nodal loads times their history, gravity on the weighted masses."""
+def _external_forces(model, t: float, coarse: bool = True) -> None:
+    """F_ext at time t: nodal loads times their history, gravity on the weighted masses.
+
+    On the L nodes of a subcycled zone, weighted for the step's impulse (m at a coarse time, else 0).
+    """
     for z in model.zones:
         z.f_ext[:] = 0.0
         for g in model.gravity:
@@ -81,15 +84,22 @@ def _external_forces(model, t: float) -> None:
     for load in model.loads:
         z = model.zones[load.zone]
         z.f_ext[load.index] += load.share[:, None] * (load.force * load.history.value(t))[None, :]
+    for z in model.zones:
+        if z.subcycle is not None:
+            z.subcycle.external_forces(coarse, z.f_ext)
 
 
 def _internal_forces(model, dt: float, timer: PhaseTimer, full: bool = True) -> None:
-    """F_int at the current u; a subcycled FE zone evaluates only its E_small elements unless ``full``."""
+    """F_int at the current u; a subcycled FE zone gives the step's kick force (arlequin/subcycling.py):
+    its E_small elements, plus m times the others when ``full`` (a coarse time)."""
     for z in model.zones:
         if z.kind == "fe":
-            if full or z.subcycle is None:
+            if z.subcycle is None:
+                z.physics.internal_forces(z.u, dt, z.f_int)
+            elif full:
                 # a subcycled zone's full evaluation closes a coarse step of m fine ones
-                z.physics.internal_forces(z.u, dt if z.subcycle is None else model.substeps * dt, z.f_int)
+                z.physics.internal_forces(z.u, model.substeps * dt, z.f_int)
+                z.subcycle.coarse_forces(z.u, dt, z.f_int)
             else:
                 z.subcycle.internal_forces(z.u, dt, z.f_int)
             timer.lap("fe_forces")
@@ -109,11 +119,11 @@ def _check_elements(model, step: int, t: float, dt: float, full: bool) -> None:
                 raise _diagnose(model, step, t, dt, f"element {elem} of {z.name} inverted (det F = {det:.3g})")
 
 
-def _accelerations(model, t_half_next: float, dt: float, timer: PhaseTimer, coarse: bool = True) -> None:
-    """Free accelerations, prescribed components, the multiplier correction, the kick weights.
+def _accelerations(model, t_half_next: float, dt: float, timer: PhaseTimer) -> None:
+    """Free accelerations, prescribed components, then the multiplier correction.
 
-    ``coarse``: the accelerations are those of a coarse time, where the L nodes of subcycled
-    zones are kicked (w = m) too.
+    For a subcycled zone f_int and f_ext are the step's kick forces, so ``a`` is the kick
+    acceleration (arlequin/subcycling.py).
     """
     for z in model.zones:
         free_acceleration(z.f_ext, z.f_int, z.minv, z.a)
@@ -127,9 +137,6 @@ def _accelerations(model, t_half_next: float, dt: float, timer: PhaseTimer, coar
         c.operator.correct(zf.a, zs.a, zf.v, zs.v, dt)
     if model.couplings:
         timer.lap("coupling")
-    for z in model.zones:
-        if z.subcycle is not None:
-            z.subcycle.kick_acceleration(coarse, z.a, z.a_kick)
 
 
 def _reaction_forces(model, f_eff: list) -> None:
@@ -169,7 +176,7 @@ def run(model, observer, progress=None) -> dict:
     """Integrate the model from t = 0 to n_steps * dt.
 
     ``observer.sample(step, t, model, balance, dt)`` is called at t^n before each step (with
-    u^n, v^{n-1/2}, a^n and the kick acceleration a_kick^n, so v^n = v^{n-1/2} + dt/2 a_kick^n)
+    u^n, v^{n-1/2}, a^n (the kick acceleration on subcycled nodes), so v^n = v^{n-1/2} + dt/2 a^n)
     and once at the end. With subcycling (model.substeps = m > 1) it is called at the coarse
     times only (step % m == 0), where every node is synchronised.
     Returns the phase timers and counters; raises :class:`Instability`.
@@ -209,7 +216,7 @@ def run(model, observer, progress=None) -> dict:
             bal.kinetic = 0.0
             bal.momentum[:] = 0.0
             for z in zones:
-                leapfrog_energy_momentum(z.v, z.a_kick, z.mass, dt, em)
+                leapfrog_energy_momentum(z.v, z.a, z.mass, dt, em)
                 bal.kinetic += em[0]
                 bal.momentum += em[1:]
             bal.internal = sum(z.physics.strain_energy() for z in zones)
@@ -239,21 +246,21 @@ def run(model, observer, progress=None) -> dict:
                 progress(step, t)
         if step == model.n_steps:
             break
-        # 1. v^{n+1/2} = v^{n-1/2} + dt w a^n ;  u^{n+1} = u^n + dt v^{n+1/2}  (w a = a_kick: w = 1 unless subcycled)
+        # 1. v^{n+1/2} = v^{n-1/2} + dt a^n ;  u^{n+1} = u^n + dt v^{n+1/2}  (every node, every fine step)
         for z in zones:
-            vmax2 = kick_drift(z.u, z.v, z.a_kick, dt)
+            vmax2 = kick_drift(z.u, z.v, z.a, dt)
             if not math.isfinite(vmax2):
                 raise _diagnose(model, step + 1, t + dt, dt, "a velocity became non-finite")
             speed = max(speed, math.sqrt(vmax2))
         timer.lap("integrate")
-        # 2. internal forces F_int^{n+1} from u^{n+1} (all elements at a coarse time, else E_small of subcycled zones)
+        # 2. internal forces F_int^{n+1} from u^{n+1} (subcycled zones: E_small, and m x E_large at a coarse time)
         coarse = (step + 1) % m == 0
         _internal_forces(model, dt, timer, coarse)
         _check_elements(model, step + 1, t + dt, dt, coarse)
         # 3. external forces and free accelerations a* = m^-1 (F_ext - F_int)
-        _external_forces(model, t + dt)
-        # 4-5. multipliers B lambda = W, corrected accelerations, kick weights (in _accelerations)
-        _accelerations(model, t + 1.5 * dt, dt, timer, coarse)
+        _external_forces(model, t + dt, coarse)
+        # 4-5. multipliers B lambda = W and corrected accelerations (in _accelerations)
+        _accelerations(model, t + 1.5 * dt, dt, timer)
         # work of the external forces, the viscosity and the coupling over the step
         _reaction_forces(model, work_ext_new)
         for zi, z in enumerate(zones):

@@ -1,31 +1,37 @@
-"""Per-zone time steps for coupled FE zones: nodal partition with linear drift.
+"""Per-zone time steps for coupled FE zones: element partition, asynchronous impulses.
 
 With one step dt for every zone, set by the SPH zone, the lumped-mass FE zone runs far below its
 own Courant limit, where central differences disperse more. Subcycling lets the bulk of a coupled
-FE zone step at dT = m dt (Smolinski, Belytschko & Neal, "Multi-time-step integration using nodal
-partitioning", IJNME 26 (1988) 349-359), while the nodes the coupling and the prescribed motions
-touch keep the fine step:
+FE zone step at dT = m dt while the elements the coupling and the prescribed motions touch keep
+the fine step. Each element applies its force as an impulse to its nodes at its own times, and
+every node drifts with its current velocity at every fine step: the asynchronous variational
+integrator of Lew, Marsden, Ortiz & West ("Asynchronous variational integrators", ARMA 167
+(2003) 85-146) with two element steps, which is the nodal-partition scheme of Smolinski,
+Belytschko & Neal ("Multi-time-step integration using nodal partitioning", IJNME 26 (1988)
+349-359) with the forces of the elements on the partition boundary applied in impulse form:
 
 - S ("small-step") nodes: the nodes of the overlap elements, the nodes of every element sharing a
   node with an overlap element (one buffer layer) and every node with a prescribed velocity;
-  L nodes: the others. E_small: the elements with at least one S node.
-- Per fine step s (t_s = s dt), kick v += dt w a with the kick weight w = 1 on S nodes (and on
-  every particle) and, on L nodes, w = m when s % m == 0 (a coarse time) and 0 otherwise: L
-  nodes get v^{T+dT/2} = v^{T-dT/2} + dT a^T and hold it, while every node drifts
-  u += dt v each fine step, so the L nodes move linearly over the coarse step (the interpolation
-  of the S-node forces' boundary data in the paper).
-- Forces: the E_small elements every fine step (a second FEZone on the E_small sub-mesh; an S
-  node belongs only to E_small elements, so its force there is its whole internal force), every
-  element before each coarse time. The L-node accelerations are used only at coarse times.
+  L nodes: the others. E_small: the elements with at least one S node, evaluated every fine
+  step; E_large: the others, evaluated at the coarse times (s + 1) % m == 0.
+- The kick force of a fine step, f = f_small + c m f_large (c = 1 at a coarse time, else 0), and
+  the external forces of the L nodes weighted by c m, give the kick acceleration
+  a = M^-1 (F_ext - f); then v += dt a, u += dt v on every node. An S node feels E_small only, so
+  it moves as in a single-rate run at dt; an L node inside E_large moves as a single-rate run at
+  dT (velocity held between coarse times, so it drifts linearly); an L node on the boundary
+  gets the fine impulses of its E_small elements and the coarse ones of its E_large elements.
+- Every element's impulse sums to zero over its nodes, so the weighted momentum is conserved
+  to round-off, coupled or not; the energy is not an exact invariant of the two-rate scheme
+  (measured in benchmarks/subcycling.md), but the integrator is symplectic: it does not drift.
 
-The kick acceleration a_kick = w a is what the kick, the leapfrog energy and the observers'
-v^n = v^{n-1/2} + dt/2 a^n use; at coarse times every node is synchronised and the observers
-sample there only. Without subcycling a_kick is the same array as a.
+The acceleration of an L node (``ZoneState.a``) is thus the kick acceleration w a: m a at coarse
+times and the E_small impulse share in between; the observers sample only at coarse times, where
+every node is synchronised and v^n = v^{n-1/2} + dt/2 a^n holds for the L nodes with the coarse
+step (dt m a = dT a).
 
 State (one :class:`Subcycle` per subcycled FE zone, nn nodes): ``small`` (ns,) int64 S-node ids,
 ``large`` (nl,) int64 L-node ids, ``small_elements`` (nes,) int64 ids of E_small, ``physics`` the
-FEZone of E_small over its own nodes ``sub_nodes`` (nsub,) int64 (S nodes first), ``w_fine`` and
-``w_coarse`` (nn,) float64 kick weights.
+FEZone of E_small over its own nodes ``sub_nodes`` (nsub,) int64 (S nodes first).
 """
 
 from __future__ import annotations
@@ -58,12 +64,32 @@ def scatter_rows(src, n_rows, idx, dst):
 
 
 @njit(cache=True)
-def weighted_acceleration(a, w, out):
-    """a_kick = w a per node: the acceleration the kick v += dt a_kick applies (w = 1 exact)."""
-    for i in range(a.shape[0]):
-        wi = w[i]
+def coarse_kick_forces(f_int, f_sub, sub_nodes, n_small, m):
+    """f_int (the full evaluation) -> f_small + m f_large = m f_full - (m - 1) f_small.
+
+    ``f_sub`` holds f_small on ``sub_nodes`` (S nodes first, ``n_small`` of them); the S rows are
+    copied from it exactly (f_large is zero there).
+    """
+    mf = float(m)
+    for i in range(f_int.shape[0]):
         for c in range(3):
-            out[i, c] = wi * a[i, c]
+            f_int[i, c] *= mf
+    for k in range(sub_nodes.shape[0]):
+        i = sub_nodes[k]
+        for c in range(3):
+            if k < n_small:
+                f_int[i, c] = f_sub[k, c]
+            else:
+                f_int[i, c] -= (mf - 1.0) * f_sub[k, c]
+
+
+@njit(cache=True)
+def scale_rows(f, idx, factor):
+    """f[idx[k]] *= factor."""
+    for k in range(idx.shape[0]):
+        i = idx[k]
+        for c in range(3):
+            f[i, c] *= factor
 
 
 @dataclass(eq=False, repr=False)
@@ -76,8 +102,6 @@ class Subcycle:
     small_elements: np.ndarray
     physics: FEZone
     sub_nodes: np.ndarray
-    w_fine: np.ndarray
-    w_coarse: np.ndarray
     n_elements: int
     _u_sub: np.ndarray
     _f_sub: np.ndarray
@@ -110,25 +134,28 @@ class Subcycle:
             phys.X[sub_nodes], local[conn[small_elements]], phys.element, phys.material,
             phys.elem_weight[small_elements], phys.hourglass, phys.parallel,
         )  # fmt: skip
-        w_fine = np.zeros(nn)
-        w_fine[small] = 1.0
-        w_coarse = np.full(nn, float(m))
-        w_coarse[small] = 1.0
         return cls(
             m=int(m), small=small, large=large, small_elements=small_elements, physics=sub,
-            sub_nodes=sub_nodes, w_fine=w_fine, w_coarse=w_coarse, n_elements=int(conn.shape[0]),
+            sub_nodes=sub_nodes, n_elements=int(conn.shape[0]),
             _u_sub=np.zeros((sub_nodes.size, 3)), _f_sub=np.zeros((sub_nodes.size, 3)),
         )  # fmt: skip
 
     def internal_forces(self, u: np.ndarray, dt: float, f_int: np.ndarray) -> None:
-        """f_int on the S nodes from the E_small elements at u (the L rows are left as they are)."""
+        """Kick force of a fine step: f_small of the E_small elements at u, zero elsewhere."""
         gather_rows(u, self.sub_nodes, self._u_sub)
         self.physics.internal_forces(self._u_sub, dt, self._f_sub)
-        scatter_rows(self._f_sub, self.small.size, self.sub_nodes, f_int)
+        f_int.fill(0.0)
+        scatter_rows(self._f_sub, self.sub_nodes.size, self.sub_nodes, f_int)
 
-    def kick_acceleration(self, coarse: bool, a: np.ndarray, a_kick: np.ndarray) -> None:
-        """a_kick = w a with w the weights of a coarse time (S: 1, L: m) or of a fine one (L: 0)."""
-        weighted_acceleration(a, self.w_coarse if coarse else self.w_fine, a_kick)
+    def coarse_forces(self, u: np.ndarray, dt: float, f_int: np.ndarray) -> None:
+        """Kick force of a coarse time from the full evaluation in ``f_int``: f_small + m f_large."""
+        gather_rows(u, self.sub_nodes, self._u_sub)
+        self.physics.internal_forces(self._u_sub, dt, self._f_sub)
+        coarse_kick_forces(f_int, self._f_sub, self.sub_nodes, self.small.size, self.m)
+
+    def external_forces(self, coarse: bool, f_ext: np.ndarray) -> None:
+        """Weight the L-node external forces for the step: m at a coarse time, else 0."""
+        scale_rows(f_ext, self.large, float(self.m) if coarse else 0.0)
 
     def sizes(self) -> dict:
         """Partition sizes for summary.json."""

@@ -133,7 +133,6 @@ def fe_only():
         if hi > lo:
             c = z.physics.element_centroids()[:, 0] * 1e3
             z.subcycle = Subcycle.build(z, np.flatnonzero((c > lo) & (c < hi)), np.zeros(0, dtype=np.int64), m)
-            z.a_kick = np.zeros_like(z.a)
             model.substeps = m
             model.n_steps = -(-model.n_steps // m) * m
         obs = Obs()

@@ -5,7 +5,8 @@
 nu = 0 (the 3D bar then has the exact 1D answer: L/c = 9.968 us, 2L/c = 19.936 us, 1.0 m/s).
 Mixed: FE of 1 mm on [0, 25 mm], SPH on [23, 36 mm], overlap [23, 25 mm], weights 0.999/0.001,
 SPH spacing 1:1 to 1:5 of the FE size, coupling h1 (the default; each row is followed by the
-paper's l2 form). Safety 0.9 of the smaller zone limit in every run.
+run with time.subcycling and by the paper's l2 form). Safety 0.9 of the smaller zone limit in
+every run.
 """
 
 from __future__ import annotations
@@ -42,6 +43,10 @@ def main():
     for k in range(1, 6):
         s = run("bar_mixed.yaml", [f"parts.bar_sph.spacing={1e-3 / k!r}"])
         print(row(f"mixed 1:{k} (SPH {1 / k:.3g} mm)", s, PAPER[k]), flush=True)
+        # per-zone steps: the FE bulk at its own step (time.subcycling, benchmarks/subcycling.md)
+        s3 = run("bar_mixed.yaml", [f"parts.bar_sph.spacing={1e-3 / k!r}", "time.subcycling=true"])
+        m = s3.get("subcycling", {}).get("substeps", 1)
+        print(row(f"mixed 1:{k}, subcycling (m = {m})", s3, PAPER[k]), flush=True)
         # the paper's coupling form, for comparison with the default h1
         s2 = run("bar_mixed.yaml", [f"parts.bar_sph.spacing={1e-3 / k!r}", "couplings.0.operator=l2"])
         print(row(f"mixed 1:{k}, coupling l2 (the paper's form)", s2, PAPER[k]), flush=True)

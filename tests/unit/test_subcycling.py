@@ -122,7 +122,26 @@ def test_small_step_elements_give_the_whole_internal_force_on_small_nodes_bitwis
     small = np.full((z.n, 3), np.nan)
     z.subcycle.internal_forces(u, 1e-8, small)
     np.testing.assert_array_equal(small[z.subcycle.small], full[z.subcycle.small])
-    assert np.isnan(small[z.subcycle.large]).all()  # L rows untouched
+    # the E_small impulse acts on E_small's nodes only and sums to zero over them (momentum)
+    interior = np.setdiff1d(z.subcycle.large, z.subcycle.sub_nodes)
+    assert interior.size > 0 and np.all(small[interior] == 0.0)
+    assert np.abs(small.sum(axis=0)).max() <= 1e-12 * np.abs(small).sum(axis=0).max()
+
+
+def test_coarse_kick_force_is_small_plus_m_times_large():
+    # f_kick = f_small + m f_large with f_large = f_full - f_small: the S rows are f_small exactly
+    model = _model(4, True)  # m = 3
+    z, m = model.zones[0], model.substeps
+    rng = np.random.default_rng(1)
+    u = 1e-6 * rng.standard_normal((z.n, 3))
+    full = np.zeros((z.n, 3))
+    z.physics.internal_forces(u, 1e-8, full)
+    small = np.zeros((z.n, 3))
+    z.subcycle.internal_forces(u, 1e-8, small)
+    kick = full.copy()
+    z.subcycle.coarse_forces(u, 1e-8, kick)
+    np.testing.assert_array_equal(kick[z.subcycle.small], small[z.subcycle.small])
+    np.testing.assert_allclose(kick, small + m * (full - small), rtol=0, atol=1e-12 * np.abs(full).max())
 
 
 def test_large_step_nodes_hold_their_velocity_between_coarse_times_and_move_linearly():
@@ -130,7 +149,8 @@ def test_large_step_nodes_hold_their_velocity_between_coarse_times_and_move_line
     m = model.substeps
     assert m == 3
     z = model.zones[0]
-    large = z.subcycle.large
+    # the L nodes of E_large only (those on E_small also get its fine impulses)
+    large = np.setdiff1d(z.subcycle.large, z.subcycle.sub_nodes)
 
     class Fine:
         def __init__(self):
@@ -165,12 +185,13 @@ def test_subcycled_mixed_bar_keeps_the_constraint_to_roundoff_and_a_bounded_ener
     back = (r[:, 0] > 19e-6) & (r[:, 0] < 21e-6)  # both half pulses back at x = 18 mm, t = 2 L/c
     print(f"1:{ratio} m = {m}: energy error max {err.max():.3e} end {err[-1]:.3e} at 2L/c {err[back].min():.3e}; "
           f"momentum max {dp.max():.3e} end {dp[-1]:.3e}")
-    # measured 1.6e-3 (m = 2) and 2.9e-3 (m = 4): the leapfrog balance is not an exact invariant
+    # measured 9.0e-4 (m = 2) and 2.2e-3 (m = 4): the leapfrog balance is not an exact invariant
     # of the two-rate scheme; the error is O(dT^2), returns near zero when the pulse is back in
     # the FE bulk (t = 2 L/c) and does not drift
-    assert err.max() < {3: 2.5e-3, 5: 4e-3}[ratio]
+    assert err.max() < {3: 1.2e-3, 5: 2.7e-3}[ratio]
     assert err[back].min() < 0.1 * err.max()
-    assert dp.max() < {3: 2.5e-3, 5: 4e-3}[ratio]
+    # every element's impulse sums to zero over its nodes: momentum to round-off (measured 3e-15)
+    assert dp.max() < 1e-12
     assert np.abs(r[:, 6:8]).max() < 1e-12 * abs(p[0])
 
 
