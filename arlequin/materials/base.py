@@ -69,3 +69,13 @@ class Material:
     def initial_state(self, n_points: int) -> np.ndarray:
         """History array (n_points, n_state) at t = 0."""
         return np.zeros((n_points, self.n_state))
+
+
+def isotropic_hyperelastic(model: str, spec, stress: Callable) -> Material:
+    """A history-free isotropic material of ``model`` with params = [lambda, mu] from the deck spec
+    (``density``, ``young``, ``poisson``): lambda = E nu / ((1 + nu)(1 - 2 nu)), mu = E / (2 (1 + nu))."""
+    e, nu = float(spec.young), float(spec.poisson)
+    lam = e * nu / ((1 + nu) * (1 - 2 * nu))
+    mu = e / (2 * (1 + nu))
+    return Material(model=model, density=float(spec.density), young=e, poisson=nu,
+                    params=np.array([lam, mu]), n_state=0, stress=stress)

@@ -9,10 +9,9 @@ Linear isotropic elasticity in the small-strain limit, objective under finite ro
 
 from __future__ import annotations
 
-import numpy as np
 from numba import njit, prange
 
-from arlequin.materials.base import Material
+from arlequin.materials.base import Material, isotropic_hyperelastic
 
 
 @njit(cache=True, inline="always")
@@ -53,15 +52,4 @@ def elastic_stress(F, params, state, dt, P, psi):
 
 def build(spec) -> Material:
     """Elastic material from a deck material spec (``density``, ``young``, ``poisson``)."""
-    e, nu = float(spec.young), float(spec.poisson)
-    lam = e * nu / ((1 + nu) * (1 - 2 * nu))
-    mu = e / (2 * (1 + nu))
-    return Material(
-        model="elastic",
-        density=float(spec.density),
-        young=e,
-        poisson=nu,
-        params=np.array([lam, mu]),
-        n_state=0,
-        stress=elastic_stress,
-    )
+    return isotropic_hyperelastic("elastic", spec, elastic_stress)

@@ -17,10 +17,9 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit, prange
 
-from arlequin.materials.base import Material
+from arlequin.materials.base import Material, isotropic_hyperelastic
 
 
 @njit(cache=True, inline="always")
@@ -76,15 +75,4 @@ def neo_hookean_stress(F, params, state, dt, P, psi):
 
 def build(spec) -> Material:
     """Neo-Hookean material from a deck material spec (``density``, ``young``, ``poisson``)."""
-    e, nu = float(spec.young), float(spec.poisson)
-    lam = e * nu / ((1 + nu) * (1 - 2 * nu))
-    mu = e / (2 * (1 + nu))
-    return Material(
-        model="neo_hookean",
-        density=float(spec.density),
-        young=e,
-        poisson=nu,
-        params=np.array([lam, mu]),
-        n_state=0,
-        stress=neo_hookean_stress,
-    )
+    return isotropic_hyperelastic("neo_hookean", spec, neo_hookean_stress)

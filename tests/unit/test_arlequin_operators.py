@@ -105,9 +105,10 @@ def plain():
     return model()
 
 
-@pytest.fixture(scope="module")
-def distorted():
-    return model(distort=0.08)
+@pytest.fixture(scope="module", params=["l2", "h1"])
+def distorted(request):
+    """The distorted model with each coupling form: every property below holds for both."""
+    return model(distort=0.08, operator=request.param)
 
 
 def test_fe_and_sph_rows_sum_alike_so_coupling_forces_cancel(distorted):
@@ -373,7 +374,7 @@ def test_correction_is_bitwise_identical_serial_parallel_and_whatever_the_thread
 
     c_serial, d = distorted
     monkeypatch.setattr(arl, "PARALLEL_NNZ", 0)  # force the parallel kernels
-    c_par, _ = model(distort=0.08)
+    c_par, _ = model(distort=0.08, operator=c_serial.operator)
     runs = [(c_serial, 1)]
     if numba.config.NUMBA_NUM_THREADS >= 2:
         runs += [(c_par, 1), (c_par, 2), (c_par, 2)]

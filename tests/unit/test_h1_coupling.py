@@ -1,8 +1,10 @@
-"""The h1 coupling form (Guidault & Belytschko 2007): the properties the l2 form proves, kept.
+"""The h1 coupling form (Guidault & Belytschko 2007): what is particular to it.
 
 C(lambda, u) = int_Vg (lambda . u + l^2 grad lambda : grad u) dV0. Same small model as
 tests/unit/test_arlequin_operators.py (FE bar [0, 3] with 0.5 elements, SPH bar [2, 5] at
-spacing 0.25, overlap [2, 3]).
+spacing 0.25, overlap [2, 3]), whose property tests on the distorted model (row sums, linear
+fields, no correction of consistent accelerations, momentum, projection, power, determinism)
+run with both forms.
 """
 
 from __future__ import annotations
@@ -16,66 +18,11 @@ ELL = 0.5  # the element size of the model
 
 
 @pytest.fixture(scope="module")
-def distorted():
-    return model(distort=0.08, operator="h1", length=ELL)
-
-
-@pytest.fixture(scope="module")
 def plain_l2():
     return model()
 
 
-def test_h1_rows_of_fe_and_sph_sum_alike_so_coupling_forces_cancel(distorted):
-    # grad of the partition of unity is zero on both sides: L_FE 1 = L_SPH 1 stays exact
-    c, d = distorted
-    rf = c.L_fe @ np.ones(len(d["fe_X"]))
-    rs = c.L_sph @ np.ones(len(d["sph_X"]))
-    scale = (abs(c.L_fe) @ np.ones(len(d["fe_X"]))).max()
-    assert np.abs(rf - rs).max() <= 1e-13 * scale
-
-
-def test_h1_linear_field_given_to_both_zones_satisfies_the_constraint_exactly(distorted):
-    # FE and MLS reproduce u = c + G X and its gradient G at every Gauss point
-    c, d = distorted
-    rng = np.random.default_rng(3)
-    G, b = rng.normal(size=(3, 3)), rng.normal(size=3)
-    u_fe, u_sph = d["fe_X"] @ G.T + b, d["sph_X"] @ G.T + b
-    assert np.abs(constraint(c, u_fe, u_sph)).max() <= 1e-13 * roundoff_scale(c, u_fe, u_sph)
-
-
-def test_h1_consistent_linear_accelerations_get_no_correction(distorted):
-    # a uniform strain field passes through the overlap with zero coupling force
-    c, d = distorted
-    rng = np.random.default_rng(4)
-    G, b = rng.normal(size=(3, 3)), rng.normal(size=3)
-    a_fe, a_sph = d["fe_X"] @ G.T + b, d["sph_X"] @ G.T + b
-    a0_fe, a0_sph = a_fe.copy(), a_sph.copy()
-    c.correct(a_fe, a_sph, np.zeros_like(a_fe), np.zeros_like(a_sph), DT)
-    assert np.abs(a_fe - a0_fe).max() <= 1e-11 * np.abs(a0_fe).max()
-    assert np.abs(a_sph - a0_sph).max() <= 1e-11 * np.abs(a0_sph).max()
-
-
-def test_h1_corrected_accelerations_make_the_next_velocity_meet_the_constraint(distorted):
-    c, d = distorted
-    a_fe, a_sph, v_fe, v_sph = random_state(d)
-    c.correct(a_fe, a_sph, v_fe, v_sph, DT)
-    w_fe, w_sph = v_fe + DT * a_fe, v_sph + DT * a_sph
-    assert np.abs(constraint(c, w_fe, w_sph)).max() <= 1e-13 * roundoff_scale(c, w_fe, w_sph)
-
-
-def test_h1_coupling_forces_conserve_momentum(distorted):
-    c, d = distorted
-    a_fe, a_sph, v_fe, v_sph = random_state(d, seed=5)
-    a0_fe, a0_sph = a_fe.copy(), a_sph.copy()
-    c.correct(a_fe, a_sph, v_fe, v_sph, DT)
-    f_fe = d["m_fe"][:, None] * (a_fe - a0_fe)
-    f_sph = d["m_sph"][:, None] * (a_sph - a0_sph)
-    total = f_fe.sum(axis=0) + f_sph.sum(axis=0)
-    gross = np.abs(f_fe).sum(axis=0) + np.abs(f_sph).sum(axis=0)
-    assert np.all(np.abs(total) <= 1e-13 * gross)
-
-
-def test_h1_fe_operator_is_the_mass_matrix_plus_l_squared_times_the_laplacian(distorted, plain_l2):
+def test_h1_fe_operator_is_the_mass_matrix_plus_l_squared_times_the_laplacian(plain_l2):
     # L_FE(h1) - L_FE(l2) = l^2 int grad N_a . grad N_b: symmetric, positive semi-definite,
     # null on constants (a plain-mesh build gives the l2 part; compare on the plain mesh)
     c_h1, d = model(operator="h1", length=ELL)
