@@ -12,7 +12,7 @@ import numpy as np
 
 ENERGY_COLUMNS = [
     "time", "kinetic", "internal", "external_work", "coupling_work", "hourglass", "contact",
-    "viscous", "total", "momentum_x", "momentum_y", "momentum_z", "constraint_residual",
+    "viscous", "damage", "total", "momentum_x", "momentum_y", "momentum_z", "constraint_residual",
 ]
 
 
@@ -106,7 +106,7 @@ class Recorder:
         if self.energy_table is not None and self._due("energy", t, self.energy_every, dt, last):
             self.energy_table.append([
                 t, bal.kinetic, bal.internal, bal.external_work, bal.coupling_work, bal.hourglass,
-                bal.contact, bal.viscous, bal.total, *bal.momentum, bal.residual,
+                bal.contact, bal.viscous, bal.damage, bal.total, *bal.momentum, bal.residual,
             ])
         if self.fields is not None and self._due("field", t, self.field_every, dt, last):
             data = {z.name: zone_fields(z, self.field_variables, dt) for z in model.zones}
@@ -118,4 +118,6 @@ class Recorder:
 
     def history(self) -> tuple[np.ndarray, np.ndarray]:
         """(times (m,), values (m, n_probes))."""
+        if not self.times:  # a deck without probes
+            return np.zeros(0), np.zeros((0, 0))
         return np.asarray(self.times), np.asarray(self.values).reshape(len(self.times), -1)

@@ -47,6 +47,7 @@ class Balance:
     internal: float = 0.0
     hourglass: float = 0.0
     viscous: float = 0.0
+    damage: float = 0.0
     external_work: float = 0.0
     coupling_work: float = 0.0
     contact: float = 0.0
@@ -55,7 +56,7 @@ class Balance:
 
     @property
     def total(self) -> float:
-        return (self.kinetic + self.internal + self.hourglass + self.viscous + self.contact
+        return (self.kinetic + self.internal + self.hourglass + self.viscous + self.damage + self.contact
                 - self.external_work - self.coupling_work)
 
 
@@ -221,6 +222,7 @@ def run(model, observer, progress=None) -> dict:
                 bal.momentum += em[1:]
             bal.internal = sum(z.physics.strain_energy() for z in zones)
             bal.hourglass = sum(z.physics.hourglass_energy() for z in zones)
+            bal.damage = sum(z.physics.damage_dissipation() for z in zones)
             # the largest residual since the last sample
             bal.residual = residual
             residual = 0.0

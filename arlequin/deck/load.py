@@ -460,6 +460,13 @@ def _cross_check(data: dict, validated: dict, src_: _Source) -> None:
                 f"model rigid is only for rigid parts ({name} is {kind})",
                 material,
             )
+        if kind == "fe" and model == "mazars":
+            # METHOD.md section 6: the FE zone never damages; damage belongs in the SPH zone
+            src.add(
+                ("parts", name, "material"),
+                f"an fe part stays elastic: model mazars is only for sph parts ({material} is mazars)",
+                material,
+            )
 
     for i, coupling in _items(data.get("couplings")):
         names = _get(coupling, "parts")

@@ -267,6 +267,11 @@ class FEZone:
         """sum_points wV psi (J) at the last internal_forces call (weighted; hourglass excluded)."""
         return float(K.weighted_energy(self.wV.reshape(-1), self.psi))
 
+    def damage_dissipation(self) -> float:
+        """Energy dissipated by the material, sum_points wV w_d (J); 0 if none (FE zones are elastic)."""
+        k = self.material.dissipation_index
+        return float(K.weighted_energy(self.wV.reshape(-1), self.state[:, k].copy())) if k >= 0 else 0.0
+
     def hourglass_energy(self) -> float:
         """Stored hourglass energy sum_e kappa_e/2 sum_k |Q_k|^2 (J) at the last call."""
         if self.element != "hex8_reduced":

@@ -3,12 +3,13 @@
 Adding a material is one module with a ``build(spec) -> Material`` and one line here.
 """
 
-from arlequin.materials import elastic, neo_hookean
+from arlequin.materials import elastic, mazars, neo_hookean
 from arlequin.materials.base import Material
 
 REGISTRY = {
     "elastic": elastic.build,
     "neo_hookean": neo_hookean.build,
+    "mazars": mazars.build,
 }
 
 

@@ -43,6 +43,9 @@ class Material:
         The stress kernel, see the module docstring.
     damage_index : int
         Column of ``state`` that holds the scalar damage D, or -1 if the model has none.
+    dissipation_index : int
+        Column of ``state`` that holds the energy dissipated per reference volume (J/m^3), or -1
+        if the model dissipates nothing: the energy balance adds sum_points w V state[:, k].
     """
 
     model: str
@@ -53,6 +56,7 @@ class Material:
     n_state: int
     stress: Callable
     damage_index: int = -1
+    dissipation_index: int = -1
 
     @property
     def lame(self) -> tuple[float, float]:

@@ -15,14 +15,21 @@ from arlequin.materials.base import Material, isotropic_hyperelastic
 
 
 @njit(cache=True, inline="always")
-def svk_point(F, lam, mu, scale, P):
-    """PK1 of St Venant-Kirchhoff at one point, stress multiplied by ``scale``; returns psi."""
+def green_lagrange(F):
+    """E = (F^T F - I) / 2 at one point, as (E00, E11, E22, E01, E02, E12)."""
     E00 = 0.5 * (F[0, 0] * F[0, 0] + F[1, 0] * F[1, 0] + F[2, 0] * F[2, 0] - 1.0)
     E11 = 0.5 * (F[0, 1] * F[0, 1] + F[1, 1] * F[1, 1] + F[2, 1] * F[2, 1] - 1.0)
     E22 = 0.5 * (F[0, 2] * F[0, 2] + F[1, 2] * F[1, 2] + F[2, 2] * F[2, 2] - 1.0)
     E01 = 0.5 * (F[0, 0] * F[0, 1] + F[1, 0] * F[1, 1] + F[2, 0] * F[2, 1])
     E02 = 0.5 * (F[0, 0] * F[0, 2] + F[1, 0] * F[1, 2] + F[2, 0] * F[2, 2])
     E12 = 0.5 * (F[0, 1] * F[0, 2] + F[1, 1] * F[1, 2] + F[2, 1] * F[2, 2])
+    return E00, E11, E22, E01, E02, E12
+
+
+@njit(cache=True, inline="always")
+def svk_point(F, lam, mu, scale, P):
+    """PK1 of St Venant-Kirchhoff at one point, stress multiplied by ``scale``; returns psi."""
+    E00, E11, E22, E01, E02, E12 = green_lagrange(F)
     tr = E00 + E11 + E22
     S00 = scale * (lam * tr + 2.0 * mu * E00)
     S11 = scale * (lam * tr + 2.0 * mu * E11)

@@ -340,6 +340,16 @@ class SPHZone:
         """Weighted stored energy sum_i alpha_i V_i psi_i (J) at the last internal_forces call."""
         return float(np.dot(self.alpha_volume, self.psi))
 
+    def damage_dissipation(self) -> float:
+        """Energy dissipated by the material so far, sum_i alpha_i V_i w_d,i (J); 0 if none."""
+        k = self.material.dissipation_index
+        return float(np.dot(self.alpha_volume, self.state[:, k])) if k >= 0 else 0.0
+
+    def damage(self) -> np.ndarray:
+        """(n,) damage D of each particle (zeros if the material has none)."""
+        k = self.material.damage_index
+        return self.state[:, k].copy() if k >= 0 else np.zeros(self.n_particles)
+
     def hourglass_energy(self) -> float:
         """Stored hourglass energy E_hg = 1/2 sum_i sum_j k_ij |e_ij|^2 (J), last call."""
         return float(self.e_hg.sum())

@@ -280,9 +280,9 @@ BAD_DECKS = [
      "couplings.0.parts", "  - parts: []", "must be a list of two part names, got []"),
     ("contacts_not_available_yet", ("loads: []", "loads: []\ncontacts:\n  - {parts: [bar_fe, bar_sph]}"),
      "contacts", "contacts:", "not available yet: contact lands with a later issue"),
-    ("mazars_not_available_yet", ("model: elastic ", "model: mazars\n    tensile_strength: 3 MPa\n"
-     "    At: 1\n    Bt: 1e4\n    Ac: 1.2\n    Bc: 445 "), "materials.concrete.model", "model: mazars",
-     "not available yet: the mazars model lands with a later issue"),
+    ("mazars_on_an_fe_part", ("model: elastic ", "model: mazars\n    tensile_strength: 3 MPa\n"
+     "    At: 1\n    Bt: 1e4\n    Ac: 1.2\n    Bc: 445 "), "parts.bar_fe.material", "material: concrete",
+     "an fe part stays elastic: model mazars is only for sph parts (concrete is mazars)"),
     ("mazars_key_on_elastic", ("poisson: 0.0 ", "beta: 1.06\n    poisson: 0.0 "),
      "materials.concrete.beta", "beta:", "only for model mazars"),
     ("bad_part_kind", ("kind: sph", "kind: sp"), "parts.bar_sph.kind", "kind: sp",
@@ -434,7 +434,7 @@ def test_model_issues_get_the_line_or_set_origin_from_the_deck(tmp_path):
 
 # ------------------------------------------------------------------------------ gated features
 def test_gated_features_are_listed_in_one_constant():
-    assert NOT_AVAILABLE_YET == {"contacts", "rigid", "mazars", "crater", "reference.crater"}
+    assert NOT_AVAILABLE_YET == {"contacts", "rigid", "crater", "reference.crater"}
 
 
 def test_impact_deck_parts_validate_and_only_report_not_available_yet(tmp_path):
@@ -466,7 +466,6 @@ reference:
 """
     error = problems(impact, tmp_path=tmp_path)
     assert [i.path for i in error.issues] == [
-        "materials.hsc.model",
         "parts.projectile.kind",
         "contacts",
         "output.crater",
