@@ -195,7 +195,7 @@ def features(deck, model) -> dict:
         if z.kind == "fe":
             mode = "parallel" if getattr(z.physics, "parallel", False) else "serial"
             fe.append({"nodes": z.n, "elements": z.physics.n_elements, "kind": f"{z.physics.element}/{mode}"})
-        else:
+        elif z.kind == "sph":
             sph.append({"particles": z.n, "pairs": int(np.sum(z.physics.neighbour_counts())),
                         "hourglass": bool(z.physics.hourglass > 0),
                         "viscosity": bool(max(z.physics.viscosity) > 0)})

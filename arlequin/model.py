@@ -11,7 +11,8 @@ Conventions (documented for users in docs/deck.md):
   the particles that lie in an element of the FE part.
 - A point probe reads the first part, in deck order, that contains the point, unless the probe
   names its ``part:``: the FE interpolation in an FE part, the first-order MLS interpolation of
-  particle values in an SPH part.
+  particle values in an SPH part, the body's motion in a rigid part (translation only, so any
+  point of the body; with ``part:`` naming a rigid part the point may lie anywhere).
 - A force load is spread uniformly over the selected nodes and particles, each share scaled by
   the point's Arlequin weight (its weighted over unweighted mass).
 """
@@ -44,8 +45,9 @@ class ZoneState:
     Attributes
     ----------
     name, kind : str
-        Part name and ``"fe"`` or ``"sph"``.
-    physics : FEZone | SPHZone
+        Part name and ``"fe"``, ``"sph"`` or ``"rigid"`` (one point: the body's nose tip,
+        arlequin/rigid.py).
+    physics : FEZone | SPHZone | RigidBody
         Internal-force kernels and their arrays.
     X : (n, 3) float64, m
         Reference positions.
@@ -154,6 +156,8 @@ class Model:
     warnings: list
     #: fine steps per coarse step of the subcycled FE zones (1: no subcycling)
     substeps: int = 1
+    #: penalty contacts rigid body <-> SPH zone (arlequin/contact.py)
+    contacts: list = field(default_factory=list)
 
     def subcycling(self) -> dict:
         """The subcycling ratio and each subcycled zone's partition sizes (for summary.json)."""
@@ -166,6 +170,8 @@ class Model:
             if z.kind == "fe":
                 out["nodes"] += z.n
                 out["elements"] += z.physics.n_elements
+            elif z.kind == "rigid":
+                out["rigid_bodies"] = out.get("rigid_bodies", 0) + 1
             else:
                 out["particles"] += z.n
                 out["neighbours"] += int(np.sum(z.physics.neighbour_counts()))
@@ -237,11 +243,12 @@ def selection_mask(spec, zone_X: np.ndarray, spacing: float, node_sets: dict) ->
     return region_from_spec(spec).contains(zone_X)
 
 
-def _zones_for(item, zones, name_to_zone):
+def _zones_for(item, zones, name_to_zone, rigid: bool = True):
+    """The zones an item names in ``parts``, else every zone (rigid zones only if ``rigid``)."""
     names = getattr(item, "parts", None)
     if names:
         return [name_to_zone[n] for n in names]
-    return list(range(len(zones)))
+    return [i for i, z in enumerate(zones) if rigid or z.kind != "rigid"]
 
 
 # ----------------------------------------------------------------------------- build
@@ -249,7 +256,7 @@ def build_model(deck) -> Model:
     """Build every array the solver needs from a validated deck."""
     issues: list[Issue] = []
     warnings: list[str] = []
-    materials = {name: build_material(spec) for name, spec in deck.materials.items()}
+    materials = {name: build_material(spec) for name, spec in deck.materials.items() if spec.model != "rigid"}
 
     # 1. geometry of every part
     geom = {}
@@ -318,6 +325,10 @@ def build_model(deck) -> Model:
     zones: list[ZoneState] = []
     name_to_zone = {}
     for name, part in deck.parts.items():
+        if part.kind == "rigid":
+            zones.append(_rigid_zone(name, part, deck.materials[part.material]))
+            name_to_zone[name] = len(zones) - 1
+            continue
         if name not in geom:
             continue
         g = geom[name]
@@ -354,8 +365,11 @@ def build_model(deck) -> Model:
     for ci, con in enumerate(deck.constraints):
         path = f"constraints.{ci}"
         hits = 0
-        for zi in _zones_for(con, zones, name_to_zone):
+        for zi in _zones_for(con, zones, name_to_zone, rigid=False):
             z = zones[zi]
+            if z.kind == "rigid" and getattr(con, "symmetry", None) is not None:
+                hits += 1  # a named rigid part: _rigid_symmetry applies the plane to it
+                continue
             idx = np.nonzero(selection_mask(con.where, z.X, z.spacing, z.node_sets))[0]
             hits += idx.size
             if getattr(con, "fix", None) is not None:
@@ -371,12 +385,15 @@ def build_model(deck) -> Model:
                         prescribed.append(Prescribed(zi, idx, c, float(val), con.history))
         if hits == 0:
             issues.append(_issue(deck, f"{path}.where", None, "selects no node or particle"))
+    _rigid_symmetry(deck, zones)
     for z in zones:
         z.minv[:] = np.where(z.free, 1.0 / z.mass[:, None], 0.0)
 
     # 5. initial velocities
+    # (a rigid part's initial velocity is its own `velocity` key: an initial entry without
+    # `parts` does not reach it)
     for init in deck.initial:
-        for zi in _zones_for(init, zones, name_to_zone):
+        for zi in _zones_for(init, zones, name_to_zone, rigid=False):
             z = zones[zi]
             x, y, zc = z.X[:, 0], z.X[:, 1], z.X[:, 2]
             for c, comp in enumerate(init.velocity):
@@ -463,7 +480,10 @@ def build_model(deck) -> Model:
     dts = []
     for z in zones:
         dts.append(z.physics.stable_dt() if z.kind == "fe" else z.physics.stable_dt(z.v))
+    if not any(z.kind != "rigid" for z in zones):
+        raise DeckError([_issue(deck, "parts", None, "needs at least one fe or sph part")])
     dt_stable = float(min(dts))
+    contacts, dt_stable = _contacts(deck, zones, name_to_zone, dt_stable, warnings)
     dt = float(deck.time.dt) if deck.time.dt is not None else float(deck.time.safety) * dt_stable
     n_steps = int(np.ceil(float(deck.time.end) / dt - 1e-9))
     if deck.time.max_steps is not None:
@@ -473,7 +493,75 @@ def build_model(deck) -> Model:
     substeps = 1
     if deck.time.subcycling:
         substeps, n_steps = _subcycle(deck, zones, couplings, prescribed, dts, dt, n_steps)
-    return Model(zones, couplings, prescribed, loads, gravity, probes, dt_stable, dt, n_steps, warnings, substeps)
+    return Model(zones, couplings, prescribed, loads, gravity, probes, dt_stable, dt, n_steps, warnings, substeps,
+                 contacts)
+
+
+def _rigid_zone(name, part, material_spec) -> ZoneState:
+    """A rigid part as a zone of one point, its nose tip (arlequin/rigid.py)."""
+    from arlequin.rigid import RigidBody
+
+    body = RigidBody.from_spec(part, float(material_spec.density))
+    X = body.tip0[None, :].copy()
+    v = np.asarray([[float(c) for c in part.velocity]])
+    return ZoneState(
+        name=name, kind="rigid", physics=body, X=X, mass=np.array([body.full_mass]), weight=np.ones(1),
+        u=np.zeros((1, 3)), v=v, a=np.zeros((1, 3)), f_int=np.zeros((1, 3)), f_ext=np.zeros((1, 3)),
+        free=np.ones((1, 3), dtype=bool), minv=np.zeros((1, 3)),
+        # selections (e.g. a symmetry plane) pick the tip within half of this
+        spacing=1e-6 * body.shape.length,
+    )
+
+
+def _rigid_symmetry(deck, zones) -> None:
+    """Symmetry planes through a rigid body's axis: the model holds its share of the body.
+
+    A ``symmetry`` constraint whose ``where`` is a plane containing the body's tip and axis
+    (whichever parts it names) holds the body's velocity normal to the plane and halves its mass:
+    the deck's ``mass`` is the whole body's (DECK.md).
+    """
+    for z in zones:
+        if z.kind != "rigid":
+            continue
+        body = z.physics
+        for con in deck.constraints:
+            plane = getattr(getattr(con, "where", None), "plane", None)
+            if getattr(con, "symmetry", None) is None or plane is None:
+                continue
+            items = plane.items() if isinstance(plane, dict) else [
+                (k, getattr(plane, k)) for k in ("x", "y", "z") if getattr(plane, k, None) is not None]
+            (axis_name, value), = list(items)
+            c = geometry.axis_index(con.symmetry)
+            if geometry.axis_index(axis_name) != c:
+                continue
+            tol = 1e-9 * body.shape.length
+            if abs(z.X[0, c] - float(value)) <= tol and abs(body.axis[c]) <= 1e-12 and z.free[0, c]:
+                z.free[0, c] = False
+                z.mass *= 0.5
+
+
+def _contacts(deck, zones, name_to_zone, dt_stable: float, warnings: list):
+    """The penalty contacts and the stable step they allow (arlequin/contact.py)."""
+    from arlequin.contact import KAPPA_AUTO, RigidContact
+
+    out = []
+    for spec in deck.contacts:
+        a, b = (name_to_zone[n] for n in spec.parts)
+        body, target = (a, b) if zones[a].kind == "rigid" else (b, a)
+        zt = zones[target]
+        label = f"{zones[body].name}+{zt.name}"
+        if spec.stiffness == "auto":
+            out.append(RigidContact(label, body, target, 0.0, KAPPA_AUTO / dt_stable**2))
+            continue
+        k = float(spec.stiffness)
+        m_min = float(np.min(zt.mass))
+        if k > KAPPA_AUTO * m_min / dt_stable**2:
+            lowered = 2.0 / np.sqrt(4.0 / dt_stable**2 + k / m_min)
+            warnings.append(f"contact {label}: stiffness {k:.4g} N/m lowers the stable step from "
+                            f"{dt_stable:.4g} s to {lowered:.4g} s")
+            dt_stable = float(lowered)
+        out.append(RigidContact(label, body, target, k, 0.0))
+    return out, dt_stable
 
 
 def _subcycle(deck, zones, couplings, prescribed, dts, dt, n_steps) -> tuple[int, int]:
@@ -516,6 +604,12 @@ def _point_probe(spec, comp, zones, geom, name_to_zone, deck):
     for name in names:
         zi = name_to_zone[name]
         z = zones[zi]
+        if z.kind == "rigid":
+            # translation only: every point of the body moves as its tip; a probe reads the body
+            # when it names the part or when its point lies in the body (reference position)
+            if getattr(spec, "part", None) or z.physics.signed_distance(point)[0][0] <= 0.0:
+                return Probe(spec.name, zi, np.zeros(1, dtype=np.int64), np.ones(1), spec.quantity, comp, "dot")
+            continue
         g = geom[name]
         if z.kind == "fe":
             e, xi = geometry.point_in_hexahedra(point, g["X"], g["conn"])

@@ -81,6 +81,8 @@ class Recorder:
         self.peak_kinetic = 0.0
         self._total0 = None
         self.frames = 0
+        #: deepest advance (m) of each rigid body's tip along its nose direction, by part name
+        self.rigid_depth: dict[str, float] = {}
 
     def _due(self, key: str, t: float, every: float, dt: float, last: bool) -> bool:
         if last or t >= self._next[key] - 1e-6 * dt:
@@ -97,6 +99,10 @@ class Recorder:
         if self._total0 is None:
             self._total0 = bal.total
         self.max_energy_error = max(self.max_energy_error, abs(bal.total - self._total0))
+        for z in model.zones:
+            if z.kind == "rigid":
+                depth = float(z.u[0] @ z.physics.axis)
+                self.rigid_depth[z.name] = max(self.rigid_depth.get(z.name, depth), depth)
         if model.probes and self._due("probe", t, self.probe_every, dt, last):
             row = [probe_value(p, model.zones[p.zone], dt) for p in model.probes]
             self.times.append(t)

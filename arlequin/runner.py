@@ -161,6 +161,9 @@ def run_deck(deck, out_dir: Path | None = None, quiet: bool = False) -> dict:
             },
             "max_constraint_residual": recorder.max_residual,
             "field_frames": recorder.frames,
+            "rigid": rigid_summary(model, recorder),
+            "contacts": [{"name": c.name, "peak_force": c.peak_force, "final_energy": c.energy,
+                          "final_penetrating_particles": c.count} for c in model.contacts],
         }
     )
     write_summary(out / "summary.json", summary)
@@ -168,6 +171,26 @@ def run_deck(deck, out_dir: Path | None = None, quiet: bool = False) -> dict:
     summary["_output_dir"] = str(out)
     summary["_history"] = (times, values)
     return summary
+
+
+def rigid_summary(model, recorder) -> dict:
+    """Each rigid body at the end of the run: velocity v^n (m/s), tip displacement (m) and the
+    tip's advance along its nose direction (m, final and deepest), with the body's modelled mass."""
+    out = {}
+    for z in model.zones:
+        if z.kind != "rigid":
+            continue
+        v = z.v[0] + 0.5 * model.dt * z.a[0]
+        axis = z.physics.axis
+        out[z.name] = {
+            "mass": float(z.mass[0]), "full_mass": z.physics.full_mass,
+            "final_velocity": [float(c) for c in v], "final_speed": float(np.linalg.norm(v)),
+            "final_velocity_along_axis": float(v @ axis),
+            "tip_displacement": [float(c) for c in z.u[0]],
+            "tip_advance": float(z.u[0] @ axis),
+            "max_tip_advance": recorder.rigid_depth.get(z.name, float(z.u[0] @ axis)),
+        }
+    return out
 
 
 def compare_reference(deck, extrema_rows: list[dict]) -> list[dict]:

@@ -104,9 +104,19 @@ def _internal_forces(model, dt: float, timer: PhaseTimer, full: bool = True) -> 
             else:
                 z.subcycle.internal_forces(z.u, dt, z.f_int)
             timer.lap("fe_forces")
-        else:
+        elif z.kind == "sph":
             z.physics.internal_forces(z.u, z.v, dt, z.f_int)
             timer.lap("sph_forces")
+        else:  # a rigid body: no internal force (its contact forces are added next)
+            z.f_int[:] = 0.0
+
+
+def _contact_forces(model, timer: PhaseTimer) -> None:
+    """Penalty contact forces at the current positions, added to f_int of both sides (arlequin/contact.py)."""
+    for c in model.contacts:
+        c.apply(model.zones)
+    if model.contacts:
+        timer.lap("contact")
 
 
 def _check_elements(model, step: int, t: float, dt: float, full: bool) -> None:
@@ -158,7 +168,7 @@ def _diagnose(model, step: int, t: float, dt: float, reason: str) -> Instability
         i = int(np.argmax(speed))
         if speed[i] > worst:
             worst = float(speed[i])
-            kind = "node" if z.kind == "fe" else "particle"
+            kind = {"fe": "node", "sph": "particle"}.get(z.kind, "body")
             where = f"{z.name} {kind} {i} at X = {np.array2string(z.X[i], precision=4)} m"
     ratio = dt / model.dt_stable
     cause = (
@@ -194,6 +204,7 @@ def run(model, observer, progress=None) -> dict:
 
     # a^0 from the initial state (t = 0 is a coarse time)
     _internal_forces(model, dt, timer)
+    _contact_forces(model, timer)
     _external_forces(model, 0.0)
     _accelerations(model, 0.5 * dt, dt, timer)
     _reaction_forces(model, work_ext)
@@ -223,6 +234,7 @@ def run(model, observer, progress=None) -> dict:
             bal.internal = sum(z.physics.strain_energy() for z in zones)
             bal.hourglass = sum(z.physics.hourglass_energy() for z in zones)
             bal.damage = sum(z.physics.damage_dissipation() for z in zones)
+            bal.contact = sum(c.energy for c in model.contacts)
             # the largest residual since the last sample
             bal.residual = residual
             residual = 0.0
@@ -239,8 +251,9 @@ def run(model, observer, progress=None) -> dict:
                                     f"({bal.kinetic / energy_scale:.3g} of the energy put in): velocities flip sign every step")
                 if not abs(total - total0) <= ENERGY_BOUND * energy_scale:  # NaN included
                     raise _diagnose(model, step, t, dt, f"the energy error grew to {abs(total - total0) / energy_scale:.3g} of the energy put in")
-                if bal.internal + bal.hourglass > (1.0 + ENERGY_BOUND) * energy_scale + abs(bal.coupling_work):
-                    raise _diagnose(model, step, t, dt, f"the stored energy grew to {(bal.internal + bal.hourglass) / energy_scale:.3g} "
+                stored = bal.internal + bal.hourglass + bal.contact
+                if stored > (1.0 + ENERGY_BOUND) * energy_scale + abs(bal.coupling_work):
+                    raise _diagnose(model, step, t, dt, f"the stored energy grew to {stored / energy_scale:.3g} "
                                     "of the energy put in")
             observer.sample(step, t, model, bal, dt)
             timer.lap("observe")
@@ -259,6 +272,8 @@ def run(model, observer, progress=None) -> dict:
         coarse = (step + 1) % m == 0
         _internal_forces(model, dt, timer, coarse)
         _check_elements(model, step + 1, t + dt, dt, coarse)
+        # 2b. penalty contact rigid body <-> particles at u^{n+1}, into both sides' f_int
+        _contact_forces(model, timer)
         # 3. external forces and free accelerations a* = m^-1 (F_ext - F_int)
         _external_forces(model, t + dt, coarse)
         # 4-5. multipliers B lambda = W and corrected accelerations (in _accelerations)

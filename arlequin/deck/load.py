@@ -486,6 +486,19 @@ def _cross_check(data: dict, validated: dict, src_: _Source) -> None:
     for section in ("initial", "constraints", "loads", "contacts"):
         for i, item in _items(data.get(section)):
             check_part_names((section, i, "parts"), _get(item, "parts"))
+    for i, contact in _items(data.get("contacts")):
+        names = _get(contact, "parts")
+        if (
+            isinstance(names, list)
+            and len(names) == 2
+            and all(isinstance(n, str) and kinds.get(n) in schema.PART_KINDS for n in names)
+            and sorted(str(kinds[n]) for n in names) != ["rigid", "sph"]
+        ):
+            src.add(
+                ("contacts", i, "parts"),
+                "must pair one rigid part and one sph part (the only contact built so far)",
+                [kinds[n] for n in names],
+            )
 
     output = _mapping(data.get("output"))
     probes = {}
@@ -541,11 +554,13 @@ def _check_available(data: dict, src: _Source) -> None:
         if feature in NOT_AVAILABLE_YET:
             src.add(path, f"not available yet: {FEATURE_NAMES[feature]} lands with a later issue")
 
-    if isinstance(data.get("contacts"), list) and data["contacts"]:
-        gate("contacts", ("contacts",))
-    for name, part in _mapping(data.get("parts")).items():
-        if _get(part, "kind") == "rigid":
-            gate("rigid", ("parts", name, "kind"))
+    for i, contact in _items(data.get("contacts")):
+        try:
+            friction = float(_get(contact, "friction") or 0.0)
+        except (TypeError, ValueError):
+            continue  # reported by validation
+        if friction > 0.0:
+            gate("friction", ("contacts", i, "friction"))
     for name, material in _mapping(data.get("materials")).items():
         if _get(material, "model") == "mazars":
             gate("mazars", ("materials", name, "model"))

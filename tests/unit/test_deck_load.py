@@ -278,8 +278,9 @@ BAD_DECKS = [
      "constraints.0.fix", "{fix: []", "must be a non-empty list of axes"),
     ("empty_parts", ("couplings:\n  - parts: [bar_fe, bar_sph]", "couplings:\n  - parts: []"),
      "couplings.0.parts", "  - parts: []", "must be a list of two part names, got []"),
-    ("contacts_not_available_yet", ("loads: []", "loads: []\ncontacts:\n  - {parts: [bar_fe, bar_sph]}"),
-     "contacts", "contacts:", "not available yet: contact lands with a later issue"),
+    ("contact_of_an_fe_part", ("loads: []", "loads: []\ncontacts:\n  - {parts: [bar_fe, bar_sph]}"),
+     "contacts.0.parts", "{parts: [bar_fe, bar_sph]}",
+     'must pair one rigid part and one sph part (the only contact built so far), got ["fe", "sph"]'),
     ("mazars_on_an_fe_part", ("model: elastic ", "model: mazars\n    tensile_strength: 3 MPa\n"
      "    At: 1\n    Bt: 1e4\n    Ac: 1.2\n    Bc: 445 "), "parts.bar_fe.material", "material: concrete",
      "an fe part stays elastic: model mazars is only for sph parts (concrete is mazars)"),
@@ -434,7 +435,7 @@ def test_model_issues_get_the_line_or_set_origin_from_the_deck(tmp_path):
 
 # ------------------------------------------------------------------------------ gated features
 def test_gated_features_are_listed_in_one_constant():
-    assert NOT_AVAILABLE_YET == {"contacts", "rigid", "crater", "reference.crater"}
+    assert NOT_AVAILABLE_YET == {"friction", "crater", "reference.crater"}
 
 
 def test_impact_deck_parts_validate_and_only_report_not_available_yet(tmp_path):
@@ -464,14 +465,16 @@ output:
 reference:
   crater: {depth_of_penetration: 50 mm, crater_diameter: 100 mm}
 """
-    error = problems(impact, tmp_path=tmp_path)
+    error = problems(impact.replace("friction: 0.0", "friction: 0.2"), tmp_path=tmp_path)
     assert [i.path for i in error.issues] == [
-        "parts.projectile.kind",
-        "contacts",
+        "contacts.0.friction",
         "output.crater",
         "reference.crater",
     ]
     assert all(i.rule.startswith("not available yet: ") for i in error.issues)
+    # rigid parts and frictionless contact are built: without the crater the deck loads
+    deck = load_deck_text(impact.split("output:")[0], tmp_path)
+    assert deck.parts["projectile"].kind == "rigid" and deck.contacts[0].friction == 0.0
 
 
 def test_material_registry_builds_from_the_loaded_spec(tmp_path):

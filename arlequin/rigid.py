@@ -1,0 +1,378 @@
+"""Rigid bodies: analytic axisymmetric shapes, their signed distance, mass and volume.
+
+A rigid part is carried by the solver as a zone of **one point**, the body's reference point
+(the nose tip for every shape, see below): ``X (1, 3)`` its reference position, ``u, v, a (1, 3)``
+its displacement (m), velocity at t^{n-1/2} (m/s) and acceleration (m/s^2), ``mass (1,)`` (kg).
+The same leapfrog kernels as the deformable zones advance it, so its kinetic energy and momentum
+enter the balance with no special case. This first version is **translation only**: the body
+neither rotates nor has an inertia tensor (its attitude is held fixed, which is exact for a normal
+impact on a symmetric target and absorbs any torque of an oblique one; angular momentum is not
+conserved then).
+
+Body frame and shapes
+---------------------
+``axis`` (unit) is the direction the nose points; ``tip`` the nose tip (front face centre of a
+cylinder, the front pole of a sphere). A point p is described by
+
+    zeta = (tip - p) . axis   (distance behind the tip, along the body),
+    r    = |(p - tip) - ((p - tip) . axis) axis|   (distance from the axis).
+
+Every shape is a solid of revolution, so its nearest surface point lies in the meridian half-plane
+of p and the 3D signed distance equals the 2D signed distance of (zeta, r) to the meridian
+profile (the axis itself is no surface). Shapes (a = d/2):
+
+* sphere, radius R: the disk of centre (R, 0); g = sqrt((zeta - R)^2 + r^2) - R (exact).
+* cylinder, diameter d, length L: the rectangle 0 <= zeta <= L, r <= a (front face, mantle, base).
+* tangent ogive, diameter d, calibre-radius-head crh, total length L: the nose is an arc of radius
+  R = crh d whose centre is (L_n, -(R - a)), L_n = sqrt(R^2 - (R - a)^2) = d sqrt(crh - 1/4) the
+  nose length. The arc passes through the tip (0, 0) (sharp for crh > 1/2: half-angle
+  atan(L_n / (R - a))) and meets the shank r = a at zeta = L_n with zero slope (tangent). Inside:
+  |(zeta, r) - C| <= R for zeta <= L_n (that disk holds no point of zeta < 0, r >= 0), r <= a for
+  L_n <= zeta <= L. The boundary pieces are the arc (where the radial projection from C falls on
+  it: zeta <= L_n, r >= 0), the tip point, the shank segment and the base segment. crh = 1/2 is
+  the hemispherical nose.
+
+The signed distance g (m, < 0 inside) is the distance to the nearest of those pieces; the outward
+normal n = +-(p - q)/|p - q| (q the nearest point), i.e. grad g, or the piece's own normal when p
+lies on the surface. References: any text on signed distance fields of solids of revolution;
+ogive geometry as in Li & Chen (2003), Int. J. Impact Eng. 28, 93-116.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+SPHERE, OGIVE, CYLINDER = 0, 1, 2
+SHAPE_CODES = {"sphere": SPHERE, "ogive": OGIVE, "cylinder": CYLINDER}
+
+
+# ----------------------------------------------------------------------------- kernels
+@njit(cache=True)
+def _closer(d2, qz, qr, best):
+    """Keep (qz, qr) in best = [d2, qz, qr] when d2 is the smallest so far."""
+    if d2 < best[0]:
+        best[0] = d2
+        best[1] = qz
+        best[2] = qr
+
+
+@njit(cache=True)
+def _segment(pz, pr, az, ar, bz, br, best):
+    ez = bz - az
+    er = br - ar
+    t = ((pz - az) * ez + (pr - ar) * er) / (ez * ez + er * er)
+    t = min(1.0, max(0.0, t))
+    qz = az + t * ez
+    qr = ar + t * er
+    _closer((pz - qz) ** 2 + (pr - qr) ** 2, qz, qr, best)
+
+
+@njit(cache=True)
+def profile_distance(zeta, r, code, params, out):
+    """Signed distance of the meridian point (zeta, r >= 0) to a shape's profile.
+
+    ``params``: sphere [R]; cylinder [a, L]; ogive [a, L, L_n, b = R - a, R] (m).
+    ``out`` (3,) receives [g, n_zeta, n_r]: g (m, < 0 inside) and the outward unit normal.
+    """
+    if code == SPHERE:
+        rad = params[0]
+        dz = zeta - rad
+        s = math.sqrt(dz * dz + r * r)
+        out[0] = s - rad
+        if s > 0.0:
+            out[1] = dz / s
+            out[2] = r / s
+        else:  # the centre: any direction; take the nose's
+            out[1] = -1.0
+            out[2] = 0.0
+        return
+    a = params[0]
+    length = params[1]
+    best = np.empty(3)
+    best[0] = np.inf
+    best[1] = 0.0
+    best[2] = 0.0
+    if code == CYLINDER:
+        ln = 0.0
+        _segment(zeta, r, 0.0, 0.0, 0.0, a, best)  # front face
+        inside = zeta >= 0.0 and zeta <= length and r <= a
+    else:
+        ln = params[2]
+        b = params[3]
+        rad = params[4]
+        # the arc, centre (ln, -b): the radial projection, when it falls on the arc
+        vz = zeta - ln
+        vr = r + b
+        s = math.sqrt(vz * vz + vr * vr)
+        if s > 0.0:
+            qz = ln + rad * vz / s
+            qr = -b + rad * vr / s
+            if vz <= 0.0 and qr >= 0.0:
+                _closer((s - rad) ** 2, qz, qr, best)
+        _closer(zeta * zeta + r * r, 0.0, 0.0, best)  # the tip
+        inside = (zeta >= 0.0 and zeta <= ln and s <= rad) or (zeta >= ln and zeta <= length and r <= a)
+    _segment(zeta, r, ln, a, length, a, best)  # shank (mantle)
+    _segment(zeta, r, length, 0.0, length, a, best)  # base
+    d = math.sqrt(best[0])
+    sign = -1.0 if inside else 1.0
+    out[0] = sign * d
+    qz = best[1]
+    qr = best[2]
+    if d > 1e-12 * a:
+        out[1] = sign * (zeta - qz) / d
+        out[2] = sign * (r - qr) / d
+    else:  # on the surface: the normal of the piece q lies on
+        if qz >= length - 1e-12 * a:
+            out[1] = 1.0
+            out[2] = 0.0
+        elif qz >= ln - 1e-12 * a and qr >= a * (1.0 - 1e-12):
+            out[1] = 0.0
+            out[2] = 1.0
+        elif code == CYLINDER:
+            out[1] = -1.0
+            out[2] = 0.0
+        else:
+            vz = qz - ln
+            vr = qr + params[3]
+            s = math.sqrt(vz * vz + vr * vr)
+            out[1] = vz / s
+            out[2] = vr / s
+
+
+@njit(cache=True)
+def signed_distance(p, tip, axis, perp, code, params, n_out):
+    """Signed distance g (m) of the point p (3,) to the body; ``n_out`` (3,) its outward normal.
+
+    ``tip`` (3,) the current nose tip, ``axis`` (3,) the unit nose direction, ``perp`` (3,) a unit
+    vector normal to the axis (the radial direction used on the axis itself).
+    """
+    dx = p[0] - tip[0]
+    dy = p[1] - tip[1]
+    dz = p[2] - tip[2]
+    along = dx * axis[0] + dy * axis[1] + dz * axis[2]
+    wx = dx - along * axis[0]
+    wy = dy - along * axis[1]
+    wz = dz - along * axis[2]
+    r = math.sqrt(wx * wx + wy * wy + wz * wz)
+    if r > 0.0:
+        ex = wx / r
+        ey = wy / r
+        ez = wz / r
+    else:
+        ex = perp[0]
+        ey = perp[1]
+        ez = perp[2]
+    prof = np.empty(3)
+    profile_distance(-along, r, code, params, prof)
+    # zeta grows along -axis
+    n_out[0] = -prof[1] * axis[0] + prof[2] * ex
+    n_out[1] = -prof[1] * axis[1] + prof[2] * ey
+    n_out[2] = -prof[1] * axis[2] + prof[2] * ez
+    return prof[0]
+
+
+@njit(cache=True)
+def signed_distances(points, tip, axis, perp, code, params, g, n):
+    """:func:`signed_distance` of each row of ``points`` (m, 3) into g (m,) and n (m, 3)."""
+    nn = np.empty(3)
+    for i in range(points.shape[0]):
+        g[i] = signed_distance(points[i], tip, axis, perp, code, params, nn)
+        n[i, 0] = nn[0]
+        n[i, 1] = nn[1]
+        n[i, 2] = nn[2]
+
+
+# ----------------------------------------------------------------------------- shapes
+@dataclass(frozen=True)
+class Shape:
+    """An axisymmetric shape in the body frame (see the module docstring).
+
+    Attributes
+    ----------
+    kind : str
+        ``sphere``, ``cylinder`` or ``ogive``.
+    code : int
+        Kernel code (:data:`SHAPE_CODES`).
+    params : (k,) float64, m
+        Kernel parameters (see :func:`profile_distance`).
+    length : float, m
+        Extent along the axis (2R for a sphere).
+    radius : float, m
+        Largest distance from the axis (a, or R for a sphere).
+    """
+
+    kind: str
+    code: int
+    params: np.ndarray
+    length: float
+    radius: float
+
+    @classmethod
+    def sphere(cls, radius: float) -> Shape:
+        return cls("sphere", SPHERE, np.array([radius], dtype=np.float64), 2.0 * radius, radius)
+
+    @classmethod
+    def cylinder(cls, diameter: float, length: float) -> Shape:
+        return cls("cylinder", CYLINDER, np.array([0.5 * diameter, length], dtype=np.float64), length, 0.5 * diameter)
+
+    @classmethod
+    def ogive(cls, diameter: float, crh: float, length: float) -> Shape:
+        """Tangent ogive of nose radius crh * diameter on a cylinder; ``length`` is the total length."""
+        a = 0.5 * diameter
+        rad = crh * diameter
+        ln = diameter * math.sqrt(crh - 0.25)
+        if length < ln * (1.0 - 1e-12):
+            raise ValueError(f"length {length:g} m is shorter than the nose {ln:g} m")
+        return cls("ogive", OGIVE, np.array([a, max(length, ln), ln, rad - a, rad], dtype=np.float64), max(length, ln), a)
+
+    @classmethod
+    def from_spec(cls, spec) -> Shape:
+        """From a deck ShapeSpec."""
+        kind = spec.kind
+        if kind == "sphere":
+            return cls.sphere(float(spec.sphere.radius))
+        if kind == "cylinder":
+            return cls.cylinder(float(spec.cylinder.diameter), float(spec.cylinder.length))
+        o = spec.ogive
+        return cls.ogive(float(o.diameter), float(o.crh), float(o.length))
+
+    @property
+    def nose_length(self) -> float:
+        return float(self.params[2]) if self.code == OGIVE else 0.0
+
+    def profile_radius(self, zeta: np.ndarray) -> np.ndarray:
+        """Radius of the body (m) at distance zeta (m) behind the tip (0 outside [0, length])."""
+        zeta = np.asarray(zeta, dtype=np.float64)
+        if self.code == SPHERE:
+            rad = self.params[0]
+            out = np.sqrt(np.clip(rad * rad - (zeta - rad) ** 2, 0.0, None))
+        elif self.code == CYLINDER:
+            out = np.full(zeta.shape, self.radius)
+        else:
+            a, _, ln, b, rad = self.params
+            nose = -b + np.sqrt(np.clip(rad * rad - (zeta - ln) ** 2, 0.0, None))
+            out = np.where(zeta < ln, np.clip(nose, 0.0, None), a)
+        return np.where((zeta >= 0.0) & (zeta <= self.length), out, 0.0)
+
+    def _moments(self) -> tuple[float, float]:
+        """(volume (m^3), first moment along zeta (m^4)) of the solid of revolution."""
+        if self.code == SPHERE:
+            rad = self.params[0]
+            vol = 4.0 / 3.0 * math.pi * rad**3
+            return vol, vol * rad
+        a = self.radius
+        ln = self.nose_length
+        shank = math.pi * a * a * (self.length - ln)
+        m1 = shank * 0.5 * (self.length + ln)
+        if ln > 0.0:
+            # Gauss-Legendre over the nose (the profile is smooth there): exact to round-off at 64 points
+            x, w = np.polynomial.legendre.leggauss(64)
+            z = 0.5 * ln * (x + 1.0)
+            area = math.pi * self.profile_radius(z) ** 2
+            vn = 0.5 * ln * float(w @ area)
+            m1 += 0.5 * ln * float(w @ (area * z))
+            return shank + vn, m1
+        return shank, m1
+
+    @property
+    def volume(self) -> float:
+        """Volume (m^3)."""
+        return self._moments()[0]
+
+    @property
+    def centroid_depth(self) -> float:
+        """Distance (m) from the tip to the centroid, along the body."""
+        vol, m1 = self._moments()
+        return m1 / vol
+
+
+def perpendicular(axis: np.ndarray) -> np.ndarray:
+    """A unit vector normal to ``axis`` (the radial direction used for points on the axis)."""
+    k = int(np.argmin(np.abs(axis)))
+    e = np.zeros(3)
+    e[k] = 1.0
+    p = e - (e @ axis) * axis
+    return p / np.linalg.norm(p)
+
+
+# ----------------------------------------------------------------------------- the body
+class RigidBody:
+    """The physics of a rigid zone: its shape and attitude (the state is the zone's arrays).
+
+    It answers the zone interface the solver and the writers call (no internal force, no stored
+    energy, no stable-step limit of its own).
+
+    Attributes
+    ----------
+    shape : Shape
+    axis, perp : (3,) float64
+        Unit nose direction and a unit vector normal to it.
+    tip0 : (3,) float64, m
+        Nose tip at t = 0 (the zone's reference point X[0]).
+    full_mass : float, kg
+        The whole body's mass (the zone's mass is the modelled share under symmetry planes).
+    """
+
+    f_viscous = None
+    n_elements = 0
+
+    def __init__(self, shape: Shape, axis, tip0, full_mass: float):
+        self.shape = shape
+        ax = np.asarray(axis, dtype=np.float64)
+        self.axis = ax / np.linalg.norm(ax)
+        self.perp = perpendicular(self.axis)
+        self.tip0 = np.asarray(tip0, dtype=np.float64)
+        self.full_mass = float(full_mass)
+
+    @classmethod
+    def from_spec(cls, spec, density: float) -> RigidBody:
+        """From a deck RigidPartSpec: ``mass`` if given, else density x volume; ``tip`` or ``centre``."""
+        shape = Shape.from_spec(spec.shape)
+        axis = np.asarray([float(c) for c in spec.axis])
+        axis = axis / np.linalg.norm(axis)
+        mass = float(spec.mass) if spec.mass is not None else density * shape.volume
+        if spec.tip is not None:
+            tip = np.asarray([float(c) for c in spec.tip])
+        else:
+            tip = np.asarray([float(c) for c in spec.centre]) + shape.centroid_depth * axis
+        return cls(shape, axis, tip, mass)
+
+    def bounding_sphere(self, tip: np.ndarray) -> tuple[np.ndarray, float]:
+        """(centre (3,), radius) of a sphere holding the body whose tip is at ``tip``."""
+        half = 0.5 * self.shape.length
+        return tip - half * self.axis, math.sqrt(half * half + self.shape.radius**2)
+
+    def signed_distance(self, points: np.ndarray, tip: np.ndarray | None = None):
+        """(g (m,), n (m, 3)): signed distance (m) and outward normal of each point (m, 3)."""
+        points = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
+        tip = self.tip0 if tip is None else np.asarray(tip, dtype=np.float64)
+        g = np.empty(points.shape[0])
+        n = np.empty((points.shape[0], 3))
+        signed_distances(points, tip, self.axis, self.perp, self.shape.code, self.shape.params, g, n)
+        return g, n
+
+    # ------------------------------------------------------------------ the zone interface
+    def internal_forces(self, u, v, dt, f_int) -> None:
+        f_int[:] = 0.0
+
+    def strain_energy(self) -> float:
+        return 0.0
+
+    def hourglass_energy(self) -> float:
+        return 0.0
+
+    def damage_dissipation(self) -> float:
+        return 0.0
+
+    def stable_dt(self, v=None) -> float:
+        return math.inf
+
+    def particle_stress(self) -> np.ndarray:
+        return np.zeros((1, 6))
+
+    def neighbour_counts(self) -> np.ndarray:
+        return np.zeros(1, dtype=np.int64)
