@@ -49,21 +49,20 @@ KAPPA_AUTO = 0.25
 
 @njit(cache=True)
 def penalty_forces(X, u, mass, tip, axis, perp, code, params, centre, reach2, k_const, k_per_mass,
-                   f_int, out):
+                   f_int, out, p, nn):
     """Add the contact forces of one rigid body on the particles to their resisting force.
 
     f_int (n, 3) (N) is the resisting force (a = (F_ext - f_int)/m), so the force f_i on a
     particle enters as f_int_i -= f_i. k_i = k_const + k_per_mass m_i (N/m). ``centre`` (3,) and
     ``reach2`` (m^2) are the broad-phase sphere. ``out`` (5,) receives
     [E_c (J), sum f_i (3,) (N, = minus the force on the body), number of penetrating particles].
+    ``p``, ``nn`` (3,) are scratch (the point and the normal).
     """
     e = 0.0
     sx = 0.0
     sy = 0.0
     sz = 0.0
     count = 0
-    p = np.empty(3)
-    nn = np.empty(3)
     for i in range(X.shape[0]):
         p[0] = X[i, 0] + u[i, 0]
         p[1] = X[i, 1] + u[i, 1]
@@ -115,6 +114,8 @@ class RigidContact:
 
     def __post_init__(self):
         self._out = np.zeros(5)
+        self._p = np.zeros(3)
+        self._n = np.zeros(3)
         self.force_on_body = np.zeros(3)
 
     def apply(self, zones) -> None:
@@ -126,7 +127,8 @@ class RigidContact:
         # the positions are the current ones: the margin only guards round-off at the sphere
         reach = radius + zt.spacing
         penalty_forces(zt.X, zt.u, zt.mass, tip, rb.axis, rb.perp, rb.shape.code, rb.shape.params,
-                       centre, reach * reach, self.k_const, self.k_per_mass, zt.f_int, self._out)
+                       centre, reach * reach, self.k_const, self.k_per_mass, zt.f_int, self._out,
+                       self._p, self._n)
         self.energy = float(self._out[0])
         self.count = int(self._out[4])
         # the body's resisting force is the sum of the particle forces (minus the force on it)

@@ -468,37 +468,27 @@ def _cross_check(data: dict, validated: dict, src_: _Source) -> None:
                 material,
             )
 
-    for i, coupling in _items(data.get("couplings")):
-        names = _get(coupling, "parts")
-        check_part_names(("couplings", i, "parts"), names)
+    def check_pair_kinds(path, names, pair, rule):
+        """A two-part list whose kinds must be ``pair`` (sorted)."""
         if (
             isinstance(names, list)
             and len(names) == 2
             and all(isinstance(n, str) and kinds.get(n) in schema.PART_KINDS for n in names)
-            and sorted(str(kinds[n]) for n in names) != ["fe", "sph"]
+            and sorted(str(kinds[n]) for n in names) != list(pair)
         ):
-            src.add(
-                ("couplings", i, "parts"),
-                "must couple one fe part and one sph part",
-                [kinds[n] for n in names],
-            )
+            src.add(path, rule, [kinds[n] for n in names])
+
+    for i, coupling in _items(data.get("couplings")):
+        names = _get(coupling, "parts")
+        check_part_names(("couplings", i, "parts"), names)
+        check_pair_kinds(("couplings", i, "parts"), names, ("fe", "sph"), "must couple one fe part and one sph part")
 
     for section in ("initial", "constraints", "loads", "contacts"):
         for i, item in _items(data.get(section)):
             check_part_names((section, i, "parts"), _get(item, "parts"))
     for i, contact in _items(data.get("contacts")):
-        names = _get(contact, "parts")
-        if (
-            isinstance(names, list)
-            and len(names) == 2
-            and all(isinstance(n, str) and kinds.get(n) in schema.PART_KINDS for n in names)
-            and sorted(str(kinds[n]) for n in names) != ["rigid", "sph"]
-        ):
-            src.add(
-                ("contacts", i, "parts"),
-                "must pair one rigid part and one sph part (the only contact built so far)",
-                [kinds[n] for n in names],
-            )
+        check_pair_kinds(("contacts", i, "parts"), _get(contact, "parts"), ("rigid", "sph"),
+                         "must pair one rigid part and one sph part (the only contact built so far)")
 
     output = _mapping(data.get("output"))
     probes = {}
