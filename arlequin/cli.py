@@ -136,7 +136,7 @@ def validate_cmd(deck, overrides, no_estimate, recalibrate):
 @click.option("-q", "--quiet", is_flag=True)
 def check_cmd(deck, out, overrides, quiet):
     """Run DECK and compare it with its ``reference:`` section; exit 1 on a miss."""
-    from arlequin.runner import compare_reference
+    from arlequin.runner import compare_crater_reference, compare_reference
 
     d = _load(deck, overrides)
     if d.reference is None:
@@ -144,10 +144,18 @@ def check_cmd(deck, out, overrides, quiet):
         sys.exit(EXIT_DECK)
     summary = _run(d, out, quiet)
     rows = compare_reference(d, summary["extrema"])
-    click.echo(f"{'probe':<12}{'n':>3}{'ref time':>14}{'time':>14}{'err':>9}{'ref value':>12}{'value':>12}{'err':>9}  ok")
+    if rows:
+        click.echo(f"{'probe':<12}{'n':>3}{'ref time':>14}{'time':>14}{'err':>9}{'ref value':>12}{'value':>12}{'err':>9}  ok")
     for r in rows:
         click.echo(f"{r['probe']:<12}{r['n']:>3}{r['ref_time']:>14.5e}{r['time']:>14.5e}{r['err_time']:>+9.2%}"
                    f"{r['ref_value']:>12.5g}{r['value']:>12.5g}{r['err_value']:>+9.2%}  {'ok' if r['ok'] else 'MISS'}")
+    crater_rows = compare_crater_reference(d, summary.get("crater"))
+    if crater_rows:
+        click.echo(f"{'crater':<24}{'ref (m)':>14}{'value (m)':>14}{'err':>9}  ok")
+    for r in crater_rows:
+        click.echo(f"{r['quantity']:<24}{r['reference']:>14.5e}{r['value']:>14.5e}{r['err']:>+9.2%}"
+                   f"  {'ok' if r['ok'] else 'MISS'}")
+    rows = rows + crater_rows
     misses = [r for r in rows if not r["ok"]]
     if not summary["finished"]:
         click.echo(f"error: {summary['error']}", err=True)

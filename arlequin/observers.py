@@ -83,6 +83,10 @@ class Recorder:
         self.frames = 0
         #: deepest advance (m) of each rigid body's tip along its nose direction, by part name
         self.rigid_depth: dict[str, float] = {}
+        #: smallest and largest displacement (m, (3,) each, per component) of each rigid body's
+        #: tip over the run, by part name (the deepest tip position along a face normal)
+        self.rigid_u_min: dict[str, np.ndarray] = {}
+        self.rigid_u_max: dict[str, np.ndarray] = {}
 
     def _due(self, key: str, t: float, every: float, dt: float, last: bool) -> bool:
         if last or t >= self._next[key] - 1e-6 * dt:
@@ -103,6 +107,12 @@ class Recorder:
             if z.kind == "rigid":
                 depth = float(z.u[0] @ z.physics.axis)
                 self.rigid_depth[z.name] = max(self.rigid_depth.get(z.name, depth), depth)
+                if z.name in self.rigid_u_min:
+                    np.minimum(self.rigid_u_min[z.name], z.u[0], out=self.rigid_u_min[z.name])
+                    np.maximum(self.rigid_u_max[z.name], z.u[0], out=self.rigid_u_max[z.name])
+                else:
+                    self.rigid_u_min[z.name] = z.u[0].copy()
+                    self.rigid_u_max[z.name] = z.u[0].copy()
         if model.probes and self._due("probe", t, self.probe_every, dt, last):
             row = [probe_value(p, model.zones[p.zone], dt) for p in model.probes]
             self.times.append(t)

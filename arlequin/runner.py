@@ -16,12 +16,14 @@ from threadpoolctl import threadpool_limits
 
 from arlequin import __version__
 from arlequin.cost import record_cost
+from arlequin.crater import compare_crater, depth_below_face, measure_crater
+from arlequin.deck import DeckError
 from arlequin.extrema import find_extrema
 from arlequin.model import build_model
 from arlequin.observers import ENERGY_COLUMNS, Recorder
 from arlequin.results.fields import Block, FieldWriter
 from arlequin.results.summary import write_summary
-from arlequin.results.tables import CSVTable, write_extrema_csv
+from arlequin.results.tables import CSVTable, write_crater_csv, write_extrema_csv
 from arlequin.solver import Instability, run
 
 
@@ -72,6 +74,8 @@ def run_deck(deck, out_dir: Path | None = None, quiet: bool = False) -> dict:
     """
     wall0 = time.perf_counter()
     model = build_model(deck)
+    if deck.output.crater is not None:
+        _check_crater_face(deck, model)
     build_time = time.perf_counter() - wall0
     out = Path(out_dir) if out_dir is not None else default_output_dir(deck)
     out.mkdir(parents=True, exist_ok=True)
@@ -142,6 +146,11 @@ def run_deck(deck, out_dir: Path | None = None, quiet: bool = False) -> dict:
             for ex in find_extrema(times, values[:, j], counts[p.name]):
                 extrema_rows.append({"probe": p.name, "n": ex.n, "kind": ex.kind, "time": ex.time, "value": ex.value})
     write_extrema_csv(out / "extrema.csv", extrema_rows)
+    crater = None
+    if deck.output.crater is not None:
+        figures = crater_figures(deck.output.crater, model, recorder)
+        crater = {**figures.as_dict(), "method": figures.method()}
+        write_crater_csv(out / "crater.csv", crater, crater["method"])
 
     scale = max(recorder.peak_kinetic, 1e-300)
     summary.update(
@@ -164,6 +173,7 @@ def run_deck(deck, out_dir: Path | None = None, quiet: bool = False) -> dict:
             "rigid": rigid_summary(model, recorder),
             "contacts": [{"name": c.name, "peak_force": c.peak_force, "final_energy": c.energy,
                           "final_penetrating_particles": c.count} for c in model.contacts],
+            "crater": crater,
         }
     )
     write_summary(out / "summary.json", summary)
@@ -193,6 +203,43 @@ def rigid_summary(model, recorder) -> dict:
     return out
 
 
+def _check_crater_face(deck, model) -> None:
+    """Refuse an ``output.crater.face`` plane with no target particle within its band."""
+    spec = deck.output.crater
+    target = next(z for z in model.zones if z.name == spec.target)
+    plane = spec.face.plane
+    band = spec.face.tolerance or target.physics.spacing
+    if not np.any(np.abs(depth_below_face(target.X, plane.index, plane.position, 1)) <= band):
+        raise DeckError([deck.issue("output.crater.face", plane.position,
+                                    f"no particle of {spec.target} lies within {band:.4g} m of this plane "
+                                    "(the struck face, reference configuration)")])
+
+
+def crater_figures(spec, model, recorder):
+    """The crater measures (arlequin/crater.py) of a finished run for ``output.crater`` ``spec``.
+
+    The face is ``spec.face.plane`` (reference configuration); its outward normal points away
+    from the target's particle centroid. The deepest nose-tip position along that normal comes
+    from the recorder's per-component extremes of the tip displacement (exact for a translating
+    body). The velocity is v^n = v^{n-1/2} + dt/2 a^n along the nose axis.
+    """
+    zones = {z.name: z for z in model.zones}
+    target, body = zones[spec.target], zones[spec.projectile]
+    plane = spec.face.plane
+    k, c = plane.index, plane.position
+    outward = -1 if float(np.mean(target.X[:, k])) > c else 1
+    if outward == 1:
+        tip = body.X[0, k] + recorder.rigid_u_min.get(body.name, body.u[0])[k]
+    else:
+        tip = body.X[0, k] + recorder.rigid_u_max.get(body.name, body.u[0])[k]
+    v = body.v[0] + 0.5 * model.dt * body.a[0]
+    sph = target.physics
+    return measure_crater(
+        target.X, target.u, sph.damage(), sph.spacing, k, c, outward, float(tip),
+        float(v @ body.physics.axis), spec.damage_threshold, spec.face.tolerance,
+    )
+
+
 def compare_reference(deck, extrema_rows: list[dict]) -> list[dict]:
     """Rows comparing each reference extremum with the run's; ``ok`` False for a miss."""
     rows = []
@@ -212,3 +259,11 @@ def compare_reference(deck, extrema_rows: list[dict]) -> list[dict]:
                 row.update(time=np.nan, value=np.nan, err_time=np.nan, err_value=np.nan, ok=False)
             rows.append(row)
     return rows
+
+
+def compare_crater_reference(deck, crater: dict | None) -> list[dict]:
+    """Rows comparing ``reference.crater`` with the run's crater figures (none without one)."""
+    ref = deck.reference
+    if ref is None or ref.crater is None:
+        return []
+    return compare_crater(crater, ref.crater)

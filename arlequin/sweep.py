@@ -18,7 +18,9 @@ Table columns: the varied keys (as given), ``status``, ``error`` (the largest re
 against the deck's ``reference:``, a fraction), ``wall_time`` (s, the run's own, as in its
 summary), ``steps``, the model sizes, ``predicted_wall_time`` and ``wall_time_over_predicted``,
 the extrema (``<probe>_<n>_time``, ``<probe>_<n>_value``) and their errors
-(``err_<probe>_<n>_time``, ``err_<probe>_<n>_value``), crater figures when a run has them,
+(``err_<probe>_<n>_time``, ``err_<probe>_<n>_value``), crater figures when a run has them
+(``crater_<figure>``) and their errors (``err_crater_depth_of_penetration``,
+``err_crater_crater_diameter``),
 ``process_time`` (s, including interpreter start-up), ``folder`` and ``diagnosis``.
 """
 
@@ -169,7 +171,7 @@ def _read_json(path: Path):
 
 def figures(deck, summary: dict) -> dict:
     """The table figures of one run's summary: sizes, extrema, errors against the reference."""
-    from arlequin.runner import compare_reference
+    from arlequin.runner import compare_crater_reference, compare_reference
 
     out = {"wall_time": summary.get("wall_time"), "steps": summary.get("steps"), "dt": summary.get("dt"),
            **dict(summary.get("sizes") or {}),
@@ -189,6 +191,9 @@ def figures(deck, summary: dict) -> dict:
         out[f"err_{r['probe']}_{r['n']}_time"] = r["err_time"]
         out[f"err_{r['probe']}_{r['n']}_value"] = r["err_value"]
         errs += [abs(r["err_time"]), abs(r["err_value"])]
+    for r in compare_crater_reference(deck, summary.get("crater")):
+        out[f"err_crater_{r['quantity']}"] = r["err"]
+        errs.append(abs(r["err"]))
     if errs:
         # a reference extremum the run did not produce makes the error undefined (NaN -> empty)
         out["error"] = max(errs) if all(math.isfinite(e) for e in errs) else None

@@ -508,6 +508,11 @@ def _cross_check(data: dict, validated: dict, src_: _Source) -> None:
     crater = _mapping(output.get("crater"))
     check_part_name(("output", "crater", "target"), crater.get("target"), "sph")
     check_part_name(("output", "crater", "projectile"), crater.get("projectile"), "rigid")
+    face = crater.get("face")
+    if isinstance(face, dict) and "plane" not in face:
+        src.add(("output", "crater", "face"), "must be a plane selection (the struck face)")
+    if _get(data, "reference", "crater") is not None and _get(data, "output", "crater") is None:
+        src.add(("reference", "crater"), "needs output.crater (the figures it is compared with)")
 
     for name, entries in _mapping(_get(data, "reference", "extrema")).items():
         if name not in probes:
@@ -554,10 +559,6 @@ def _check_available(data: dict, src: _Source) -> None:
     for name, material in _mapping(data.get("materials")).items():
         if _get(material, "model") == "mazars":
             gate("mazars", ("materials", name, "model"))
-    if _get(data, "output", "crater") is not None:
-        gate("crater", ("output", "crater"))
-    if _get(data, "reference", "crater") is not None:
-        gate("reference.crater", ("reference", "crater"))
 
 
 # --------------------------------------------------------------------------------------------

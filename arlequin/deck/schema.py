@@ -52,13 +52,11 @@ from arlequin.deck.units import is_quantity_text, split_quantity, to_si, to_si_a
 # Features the schema knows but the program cannot run yet. A deck that uses one is refused with
 # "not available yet: <feature> lands with a later issue". Remove a name when its feature lands.
 # --------------------------------------------------------------------------------------------
-NOT_AVAILABLE_YET: frozenset[str] = frozenset({"friction", "crater", "reference.crater"})
+NOT_AVAILABLE_YET: frozenset[str] = frozenset({"friction"})
 #: How each gated feature is named in the message.
 FEATURE_NAMES = MappingProxyType(
     {
         "friction": "contact friction (friction > 0)",
-        "crater": "the crater output",
-        "reference.crater": "the crater reference",
     }
 )
 

@@ -1,4 +1,4 @@
-"""Streaming CSV tables (``probes.csv``, ``energy.csv``) and the ``extrema.csv`` writer.
+"""Streaming CSV tables (``probes.csv``, ``energy.csv``) and the ``extrema.csv`` and ``crater.csv`` writers.
 
 :class:`CSVTable` writes the header at once and then appends rows. Rows are kept in a buffer of
 complete lines and handed to the operating system (``write`` of whole lines) when ``flush_rows``
@@ -256,3 +256,18 @@ def read_numeric_table(path: str | os.PathLike) -> tuple[list[str], np.ndarray]:
     header, rows = read_table(path)
     data = np.array([[float(x) for x in r] for r in rows], dtype=np.float64)
     return header, data.reshape(len(rows), len(header))
+
+
+def write_crater_csv(path: str | os.PathLike, figures: Mapping[str, float], method: str) -> None:
+    """Write ``crater.csv`` atomically: one header row and one data row.
+
+    Columns: the four contract figures ``depth_of_penetration,crater_diameter,crater_depth,
+    residual_velocity`` (m, m, m, m/s; DECK.md, Results) from ``figures``, then ``method``: one
+    quoted text cell saying how each figure was measured (a plain CSV reader parses it).
+    """
+    from arlequin.crater import CRATER_COLUMNS
+
+    header = ",".join((*CRATER_COLUMNS, "method")) + "\n"
+    row = ",".join([*(format_cell(float(figures[c])) for c in CRATER_COLUMNS), format_cell(str(method))])
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(path, header + row + "\n")

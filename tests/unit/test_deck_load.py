@@ -435,10 +435,10 @@ def test_model_issues_get_the_line_or_set_origin_from_the_deck(tmp_path):
 
 # ------------------------------------------------------------------------------ gated features
 def test_gated_features_are_listed_in_one_constant():
-    assert NOT_AVAILABLE_YET == {"friction", "crater", "reference.crater"}
+    assert NOT_AVAILABLE_YET == {"friction"}
 
 
-def test_impact_deck_parts_validate_and_only_report_not_available_yet(tmp_path):
+def test_impact_deck_with_crater_output_loads_and_friction_is_still_refused(tmp_path):
     impact = """\
 materials:
   hsc: {model: mazars, density: 2300, young: 30 GPa, poisson: 0.22, tensile_strength: 19.3 MPa,
@@ -466,15 +466,22 @@ reference:
   crater: {depth_of_penetration: 50 mm, crater_diameter: 100 mm}
 """
     error = problems(impact.replace("friction: 0.0", "friction: 0.2"), tmp_path=tmp_path)
-    assert [i.path for i in error.issues] == [
-        "contacts.0.friction",
-        "output.crater",
-        "reference.crater",
-    ]
-    assert all(i.rule.startswith("not available yet: ") for i in error.issues)
-    # rigid parts and frictionless contact are built: without the crater the deck loads
-    deck = load_deck_text(impact.split("output:")[0], tmp_path)
+    assert [i.path for i in error.issues] == ["contacts.0.friction"]
+    assert error.issues[0].rule.startswith("not available yet: ")
+    # rigid parts, frictionless contact, the crater output and its reference are built
+    deck = load_deck_text(impact, tmp_path)
     assert deck.parts["projectile"].kind == "rigid" and deck.contacts[0].friction == 0.0
+    crater = deck.output.crater
+    assert (crater.target, crater.projectile, crater.damage_threshold) == ("slab_sph", "projectile", 0.9)
+    assert crater.face.plane.index == 2 and crater.face.plane.position == pytest.approx(0.15, rel=1e-15)
+    assert deck.reference.crater.depth_of_penetration == pytest.approx(0.05, rel=1e-15)
+    assert deck.reference.crater.rtol == 0.1
+    # the struck face must be a plane, and a crater reference needs the crater output
+    error = problems(impact.replace('face: {plane: {z: "150 mm"}}', 'face: {sphere: {centre: [0, 0, 0], radius: 1}}'),
+                     tmp_path=tmp_path)
+    assert [i.path for i in error.issues] == ["output.crater.face"]
+    no_output = impact.replace("output:\n  crater: {target: slab_sph, face: {plane: {z: \"150 mm\"}}, projectile: projectile}\n", "")
+    assert [i.path for i in problems(no_output, tmp_path=tmp_path).issues] == ["reference.crater"]
 
 
 def test_material_registry_builds_from_the_loaded_spec(tmp_path):

@@ -1,0 +1,199 @@
+"""Crater measures (arlequin/crater.py), crater.csv and their check against ``reference.crater``."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from arlequin.cli import main
+from arlequin.crater import CRATER_COLUMNS, compare_crater, measure_crater
+from arlequin.deck import load_deck
+from arlequin.deck.schema import ReferenceCraterSpec
+from arlequin.sph.particles import lattice_points
+from arlequin.sweep import figures
+
+S = 1e-3  # spacing (m)
+TOP = 5e-3  # the struck face z = 5 mm of a 10 x 10 x 5 mm block, struck from +z
+
+
+def _block():
+    X = lattice_points([0.0, 0.0, 0.0], [10e-3, 10e-3, TOP], S)
+    return X, np.zeros_like(X)
+
+
+def _measure(X, u, damage=None, tip=TOP + 1e-3, v=0.0, outward=1, position=TOP, threshold=0.9):
+    return measure_crater(X, u, damage, S, 2, position, outward, tip, v, threshold)
+
+
+def test_undisturbed_block_has_no_crater_and_a_tip_above_the_face_no_penetration():
+    X, u = _block()
+    f = _measure(X, u)
+    assert f.face_particles == 100  # exactly the first layer (depth s/2) of the 10 x 10 face
+    assert (f.crater_particles, f.crater_area, f.crater_diameter, f.crater_depth) == (0, 0.0, 0.0, 0.0)
+    assert f.depth_of_penetration == 0.0
+    # displacements of up to one spacing are no crater (the threshold is strict)
+    u[:, 2] = S
+    assert _measure(X, u).crater_particles == 0
+
+
+def test_face_particles_moved_out_by_two_spacings_give_the_area_of_their_face_cells():
+    X, u = _block()
+    face = np.flatnonzero(np.abs(X[:, 2] - (TOP - S / 2)) < 1e-12)
+    second = np.flatnonzero(np.abs(X[:, 2] - (TOP - 1.5 * S)) < 1e-12)
+    u[face[:12], 2] = 2 * S  # ejected
+    u[face[12:20], 2] = 0.9 * S  # not out by more than a spacing
+    u[face[20:25], 2] = -2 * S  # pushed in: not ejected, but moved
+    u[second[:7], 2] = 2 * S  # below the face region: no face area
+    f = _measure(X, u)
+    assert f.crater_particles == f.ejected_face_particles == 12 and f.damaged_face_particles == 0
+    assert f.crater_area == pytest.approx(12 * S**2, rel=1e-14)
+    assert f.crater_diameter == pytest.approx(2 * math.sqrt(12 * S**2 / math.pi), rel=1e-14)
+    # the deepest particle moved by more than a spacing lies in the second layer
+    assert f.crater_depth == pytest.approx(1.5 * S, rel=1e-12)
+
+
+def test_damage_at_or_above_the_threshold_marks_particles():
+    X, u = _block()
+    D = np.zeros(len(X))
+    depth = TOP - X[:, 2]
+    face = np.flatnonzero(np.abs(depth - S / 2) < 1e-12)
+    deep = np.flatnonzero(np.abs(depth - 3.5 * S) < 1e-12)
+    D[face[:9]] = 0.9  # exactly the threshold: damaged
+    D[face[9:15]] = np.nextafter(0.9, 0.0)  # just below: not
+    D[face[15:18]] = 1.0
+    D[deep[0]] = 0.95  # damaged deep inside: crater depth only
+    f = _measure(X, u, D)
+    assert f.crater_particles == f.damaged_face_particles == 12 and f.ejected_face_particles == 0
+    assert f.crater_area == pytest.approx(12 * S**2, rel=1e-14)
+    assert f.crater_depth == pytest.approx(3.5 * S, rel=1e-12)
+    # a particle both ejected and damaged counts once
+    u[face[0], 2] = 3 * S
+    g = _measure(X, u, D)
+    assert g.crater_particles == 12 and g.ejected_face_particles == 1
+    # a lower threshold takes the particles just below 0.9 too
+    assert _measure(X, u, D, threshold=0.5).crater_particles == 18
+
+
+def test_depth_of_penetration_from_the_deepest_tip_and_the_velocity_passes_with_its_sign():
+    X, u = _block()
+    f = _measure(X, u, tip=TOP - 3.2e-3, v=-12.5)
+    assert f.depth_of_penetration == pytest.approx(3.2e-3, rel=1e-12)
+    assert f.residual_velocity == -12.5  # rebounding: negative
+    assert _measure(X, u, tip=TOP + 1e-9, v=300.0).depth_of_penetration == 0.0
+
+
+def test_a_block_struck_on_its_bottom_face_measures_as_its_mirror_image():
+    X, u = _block()
+    rng = np.random.default_rng(3)
+    u[:] = rng.normal(scale=1.5 * S, size=u.shape)
+    D = rng.uniform(size=len(X))
+    f = _measure(X, u, D, tip=TOP - 2.7e-3, v=40.0)
+    Xm, um = X.copy(), u.copy()
+    Xm[:, 2] = TOP - X[:, 2]  # mirror z -> 5 mm - z: the face moves to z = 0, outward -z
+    um[:, 2] = -u[:, 2]
+    g = _measure(Xm, um, D, tip=2.7e-3, v=40.0, outward=-1, position=0.0)
+    assert f.crater_particles > 0
+    for name in (*CRATER_COLUMNS, "crater_particles", "face_particles"):
+        assert getattr(g, name) == pytest.approx(getattr(f, name), rel=1e-12, abs=1e-18)
+
+
+def test_reference_comparison_uses_the_relative_tolerance_on_both_figures():
+    ref = ReferenceCraterSpec(depth_of_penetration=0.03, crater_diameter=0.06, rtol=0.1)
+    rows = compare_crater({"depth_of_penetration": 0.0329, "crater_diameter": 0.05}, ref)
+    assert [r["ok"] for r in rows] == [True, False]
+    assert rows[0]["err"] == pytest.approx(0.0029 / 0.03, rel=1e-12)
+    assert [r["ok"] for r in compare_crater(None, ref)] == [False, False]
+    zero = ReferenceCraterSpec(depth_of_penetration=0.0, crater_diameter=0.0)
+    assert [r["ok"] for r in compare_crater({"depth_of_penetration": 0.0, "crater_diameter": 1e-3}, zero)] == [
+        True, False]
+
+
+# ----------------------------------------------------------------------------- end to end
+# A 15 g ogive at 664 m/s into a small Mazars block (2 mm particles), 20 us: 39 steps.
+IMPACT = """
+materials:
+  hsc: {model: mazars, density: 2300, young: 30 GPa, poisson: 0.22, tensile_strength: 19.3 MPa,
+        At: 1.0, Bt: 1.0e4, Ac: 1.2, Bc: 445, delay: {a: 1.0, tau_c: 8 us}}
+  steel: {model: rigid, density: 7850}
+parts:
+  projectile:
+    kind: rigid
+    material: steel
+    shape: {ogive: {diameter: 12.6 mm, crh: 3.0, length: 26 mm}}
+    mass: 15 g
+    tip: [0, 0, "20.5 mm"]
+    axis: [0, 0, -1]
+    velocity: [0, 0, -664]
+  slab:
+    kind: sph
+    material: hsc
+    region: {box: {min: ["-14 mm", "-14 mm", "0 mm"], max: ["14 mm", "14 mm", "20 mm"]}}
+    spacing: 2 mm
+contacts:
+  - {parts: [projectile, slab]}
+time: {end: 20 us, safety: 0.9}
+output:
+  fields: null
+  crater: {target: slab, face: {plane: {z: "20 mm"}}, projectile: projectile, damage_threshold: 0.5}
+reference:
+  crater: {depth_of_penetration: 1 mm, crater_diameter: 1 mm}
+"""
+
+
+def _invoke(*args):
+    return CliRunner().invoke(main, [str(a) for a in args], catch_exceptions=False)
+
+
+def test_impact_writes_crater_csv_and_check_passes_on_a_matching_reference_only(tmp_path):
+    deck = tmp_path / "impact.yaml"
+    deck.write_text(IMPACT)
+    res = _invoke("run", deck, "-o", tmp_path / "run", "-q")
+    assert res.exit_code == 0, res.output
+    with open(tmp_path / "run" / "crater.csv", newline="") as fh:  # a plain CSV reader parses it
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 1 and list(rows[0]) == [*CRATER_COLUMNS, "method"]
+    got = {c: float(rows[0][c]) for c in CRATER_COLUMNS}
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    crater, rigid = summary["crater"], summary["rigid"]["projectile"]
+    assert {c: crater[c] for c in CRATER_COLUMNS} == got  # bit for bit (repr round trip)
+    assert crater["method"] == rows[0]["method"] and "damage >= 0.5" in crater["method"]
+    # a normal impact: the nose tip's deepest advance less its 0.5 mm stand-off
+    assert got["depth_of_penetration"] == pytest.approx(rigid["max_tip_advance"] - 0.5e-3, rel=1e-12)
+    assert got["depth_of_penetration"] > 0.01  # 664 m/s x 20 us = 13.3 mm less the deceleration
+    assert got["residual_velocity"] == rigid["final_velocity_along_axis"] > 0.0  # still going in
+    assert crater["crater_particles"] > 0 and got["crater_diameter"] == pytest.approx(
+        2 * math.sqrt(crater["crater_particles"] * 4e-6 / math.pi), rel=1e-12)
+
+    # a sweep row carries the figures and their errors against the reference (1 mm each)
+    row = figures(load_deck(deck), summary)
+    assert row["crater_depth_of_penetration"] == got["depth_of_penetration"]
+    assert row["err_crater_crater_diameter"] == pytest.approx(got["crater_diameter"] / 1e-3 - 1, rel=1e-12)
+    assert row["error"] == max(abs(row["err_crater_depth_of_penetration"]), abs(row["err_crater_crater_diameter"]))
+
+    dop, dia = got["depth_of_penetration"], got["crater_diameter"]
+    match = ["--set", f"reference.crater.depth_of_penetration={dop!r}",
+             "--set", f"reference.crater.crater_diameter={dia!r}"]
+    res = _invoke("check", deck, "-o", tmp_path / "ok", "-q", *match)
+    assert res.exit_code == 0, res.output
+    assert "all 2 reference values within tolerance" in res.output
+    assert [ln.split()[0] for ln in res.output.splitlines() if ln.endswith("  ok")][1:] == [
+        "depth_of_penetration", "crater_diameter"]  # after the header row
+
+    res = _invoke("check", deck, "-o", tmp_path / "miss", "-q", *match,
+                  "--set", f"reference.crater.crater_diameter={1.2 * dia!r}")
+    assert res.exit_code == 1
+    lines = [ln for ln in res.output.splitlines() if ln.startswith(("depth_of_penetration", "crater_diameter"))]
+    assert lines[0].endswith("  ok") and lines[1].endswith("MISS")
+
+
+def test_a_face_plane_away_from_the_target_is_refused_before_the_run(tmp_path):
+    deck = tmp_path / "impact.yaml"
+    deck.write_text(IMPACT.replace('face: {plane: {z: "20 mm"}}', 'face: {plane: {z: "25 mm"}}'))
+    res = _invoke("run", deck, "-o", tmp_path / "run", "-q")
+    assert res.exit_code == 2 and "output.crater.face" in res.output
+    assert not (tmp_path / "run").exists()
