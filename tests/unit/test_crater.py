@@ -16,6 +16,7 @@ from arlequin.deck import load_deck
 from arlequin.deck.schema import ReferenceCraterSpec
 from arlequin.sph.particles import lattice_points
 from arlequin.sweep import figures
+from tests.unit.impact_scene import ogive_into_block
 
 S = 1e-3  # spacing (m)
 TOP = 5e-3  # the struck face z = 5 mm of a 10 x 10 x 5 mm block, struck from +z
@@ -115,34 +116,14 @@ def test_reference_comparison_uses_the_relative_tolerance_on_both_figures():
 
 # ----------------------------------------------------------------------------- end to end
 # A 15 g ogive at 664 m/s into a small Mazars block (2 mm particles), 20 us: 39 steps.
-IMPACT = """
-materials:
-  hsc: {model: mazars, density: 2300, young: 30 GPa, poisson: 0.22, tensile_strength: 19.3 MPa,
-        At: 1.0, Bt: 1.0e4, Ac: 1.2, Bc: 445, delay: {a: 1.0, tau_c: 8 us}}
-  steel: {model: rigid, density: 7850}
-parts:
-  projectile:
-    kind: rigid
-    material: steel
-    shape: {ogive: {diameter: 12.6 mm, crh: 3.0, length: 26 mm}}
-    mass: 15 g
-    tip: [0, 0, "20.5 mm"]
-    axis: [0, 0, -1]
-    velocity: [0, 0, -664]
-  slab:
-    kind: sph
-    material: hsc
-    region: {box: {min: ["-14 mm", "-14 mm", "0 mm"], max: ["14 mm", "14 mm", "20 mm"]}}
-    spacing: 2 mm
-contacts:
-  - {parts: [projectile, slab]}
-time: {end: 20 us, safety: 0.9}
-output:
-  fields: null
-  crater: {target: slab, face: {plane: {z: "20 mm"}}, projectile: projectile, damage_threshold: 0.5}
-reference:
-  crater: {depth_of_penetration: 1 mm, crater_diameter: 1 mm}
-"""
+IMPACT = ogive_into_block(
+    "{model: mazars, density: 2300, young: 30 GPa, poisson: 0.22, tensile_strength: 19.3 MPa,\n"
+    "        At: 1.0, Bt: 1.0e4, Ac: 1.2, Bc: 445, delay: {a: 1.0, tau_c: 8 us}}",
+    "  fields: null\n"
+    '  crater: {target: slab, face: {plane: {z: "20 mm"}}, projectile: projectile, damage_threshold: 0.5}\n'
+    "reference:\n"
+    "  crater: {depth_of_penetration: 1 mm, crater_diameter: 1 mm}",
+)
 
 
 def _invoke(*args):

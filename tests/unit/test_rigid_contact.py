@@ -13,6 +13,7 @@ from arlequin.model import build_model
 from arlequin.rigid import RigidBody, Shape, profile_distance
 from arlequin.runner import run_deck
 from arlequin.solver import run
+from tests.unit.impact_scene import ogive_into_block
 
 SHAPES = {
     "sphere": Shape.sphere(2.0e-3),
@@ -215,30 +216,7 @@ def test_rigid_probes_and_summary_through_the_runner(tmp_path):
     assert rigid["max_tip_advance"] >= rigid["tip_advance"] > 0.0
 
 
-OGIVE = """
-materials:
-  hsc: {model: elastic, density: 2300, young: 30 GPa, poisson: 0.22}
-  steel: {model: rigid, density: 7850}
-parts:
-  projectile:
-    kind: rigid
-    material: steel
-    shape: {ogive: {diameter: 12.6 mm, crh: 3.0, length: 26 mm}}
-    mass: 15 g
-    tip: [0, 0, "20.5 mm"]
-    axis: [0, 0, -1]
-    velocity: [0, 0, -664]
-  slab:
-    kind: sph
-    material: hsc
-    region: {box: {min: ["-14 mm", "-14 mm", "0 mm"], max: ["14 mm", "14 mm", "20 mm"]}}
-    spacing: 2 mm
-contacts:
-  - {parts: [projectile, slab]}
-time: {end: 20 us, safety: 0.9}
-output:
-  fields: null
-"""
+OGIVE = ogive_into_block("{model: elastic, density: 2300, young: 30 GPa, poisson: 0.22}")
 
 
 def test_ogive_at_664_m_s_into_an_elastic_block_decelerates_stably(tmp_path):
