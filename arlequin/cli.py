@@ -23,7 +23,7 @@ def _load(deck_path, overrides):
 
 
 def _run(deck, out, quiet):
-    from arlequin.runner import run_deck
+    from arlequin.app.runner import run_deck
 
     try:
         return run_deck(deck, Path(out) if out else None, quiet=quiet)
@@ -77,12 +77,12 @@ def validate_cmd(deck, overrides, no_estimate, recalibrate):
 
     The model is built (and the build timed); the stepping and output time come from a
     calibration measured once on this machine (about 30 s) and cached per version and thread
-    count (see arlequin.cost).
+    count (see arlequin.app.cost).
     """
     import time
 
-    from arlequin import cost
-    from arlequin.model import build_model
+    from arlequin.app import cost
+    from arlequin.model.builder import build_model
 
     d = _load(deck, overrides)
     t0 = time.perf_counter()
@@ -136,7 +136,7 @@ def validate_cmd(deck, overrides, no_estimate, recalibrate):
 @click.option("-q", "--quiet", is_flag=True)
 def check_cmd(deck, out, overrides, quiet):
     """Run DECK and compare it with its ``reference:`` section; exit 1 on a miss."""
-    from arlequin.runner import compare_crater_reference, compare_reference
+    from arlequin.app.runner import compare_crater_reference, compare_reference
 
     d = _load(deck, overrides)
     if d.reference is None:
@@ -188,7 +188,7 @@ def sweep_cmd(deck, vary, jobs, out, scheduler, threads, timeout, no_plot, overr
     (sweep.csv: varied values, status, error against reference:, wall time, steps, sizes,
     extrema) and a plot of error against wall time (sweep.png). Finished runs of an earlier
     identical sweep are reused; a failed run is a row with its diagnosis."""
-    from arlequin.sweep import parse_vary, sweep
+    from arlequin.app.sweep import parse_vary, sweep
 
     _load(deck, overrides)  # a bad base deck is refused before any run starts
     try:

@@ -10,8 +10,8 @@ DECKS = Path(__file__).resolve().parent.parent / "decks"
 
 def run(deck: str, overrides: list[str]) -> dict:
     """Run a shipped deck with ``--set`` overrides (no field output); return its summary."""
+    from arlequin.app.runner import run_deck
     from arlequin.deck import load_deck
-    from arlequin.runner import run_deck
 
     d = load_deck(DECKS / deck, [*overrides, "output.fields=null"])
     with tempfile.TemporaryDirectory() as tmp:

@@ -32,7 +32,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from arlequin.beam_analysis import (  # noqa: E402
+from arlequin.validation.beam import (  # noqa: E402
     Lobe,
     cantilever_static_tip,
     euler_bernoulli_cantilever_frequency,

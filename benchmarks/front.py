@@ -58,7 +58,7 @@ def main(argv=None) -> int:
                          "for its slowest thread, which makes multi-threaded timings erratic)")
     args = ap.parse_args(argv)
 
-    from arlequin.sweep import plot_series, read_table, sweep
+    from arlequin.app.sweep import plot_series, read_table, sweep
 
     families = args.only or list(FAMILIES)
     tables = {}
@@ -99,7 +99,7 @@ def main(argv=None) -> int:
         f"process, one at a time, with {args.threads} numba thread(s). *error* is the largest relative error of "
         "the two centre-velocity maxima (time and value) against the exact 1D answer (9.968 us, 19.936 us, "
         "1.0 m/s); *wall* is the run's own wall time (build + steps + output, `summary.json`), without the "
-        "interpreter start-up; *predicted* is the cost model's fresh-process estimate (arlequin/cost.py, as "
+        "interpreter start-up; *predicted* is the cost model's fresh-process estimate (arlequin/app/cost.py, as "
         "`arlequin validate` prints it: build measured, stepping from the machine's calibration) and *ratio* "
         "measured / predicted. Points marked * are on the front (no other run is both faster and more "
         "accurate).",

@@ -6,7 +6,7 @@
 Tables: the column scene (one element across the section: the test's), then the same with 2 x 2
 cubic elements across the section (3D), reduced and fully integrated.
 
-Scene and measures: arlequin/pulse.py (nu = 0 bar of 2 x 2 mm section, 1 mm hexahedra, one
+Scene and measures: arlequin/validation/pulse.py (nu = 0 bar of 2 x 2 mm section, 1 mm hexahedra, one
 element across the section, FE on [0, 40 mm], SPH on [38, 60 mm], overlap [38, 40 mm], a raised
 cosine pulse of c T = 10 mm driven at x = 0; FE probe at 30 mm, SPH probe at 43 mm). Every
 coupled run is compared with the FE mesh continued through the bar (same time step) and, in the
@@ -19,7 +19,7 @@ import argparse
 import dataclasses
 import time
 
-from arlequin.pulse import PulseScene, measure
+from arlequin.validation.pulse import PulseScene, measure
 
 WEIGHTS = ((0.999, 0.001), (0.5, 0.5))
 

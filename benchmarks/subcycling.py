@@ -30,8 +30,8 @@ DT_FE = 1e-3 / math.sqrt(30e9 / 2300.0)  # stable step of the 1 mm cubes (L_e / 
 
 def run(overrides: list[str]) -> dict:
     """Run bar_mixed.yaml with overrides; the summary plus the energy table's momentum figures."""
+    from arlequin.app.runner import run_deck
     from arlequin.deck import load_deck
-    from arlequin.runner import run_deck
 
     d = load_deck(DECKS / "bar_mixed.yaml", [*overrides, "output.fields=null"])
     with tempfile.TemporaryDirectory() as tmp:
@@ -107,12 +107,12 @@ def fe_only():
     Isolates the two-rate scheme from the coupling: the "overlap" elements are those with a
     centroid in [lo, hi] mm, S and E_small are built around them as for a coupling.
     """
+    from arlequin.analysis.extrema import find_extrema
     from arlequin.deck import load_deck
-    from arlequin.extrema import find_extrema
-    from arlequin.model import build_model
-    from arlequin.observers import probe_value
-    from arlequin.solver import run as solve
-    from arlequin.subcycling import Subcycle
+    from arlequin.model.builder import build_model
+    from arlequin.results.recorder import probe_value
+    from arlequin.stepping.solver import run as solve
+    from arlequin.stepping.subcycling import Subcycle
 
     class Obs:
         def __init__(self):

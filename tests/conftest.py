@@ -13,8 +13,8 @@ DECKS = ROOT / "decks"
 @pytest.fixture
 def run_deck_with(tmp_path):
     """Run a shipped deck (name or path) with ``--set`` overrides into a temporary folder."""
+    from arlequin.app.runner import run_deck
     from arlequin.deck import load_deck
-    from arlequin.runner import run_deck
 
     def _run(deck, *overrides, out=None):
         path = DECKS / deck if not Path(deck).is_absolute() else Path(deck)

@@ -1051,7 +1051,7 @@ class TimeSpec(Spec):
     """Time integration: run to ``end`` (s) with dt = ``safety`` x stable dt, or the fixed ``dt``.
 
     ``safety`` above 1 is accepted (the solver diagnoses the instability). ``subcycling`` lets
-    each coupled FE zone step its bulk at m x dt (nodal partition, arlequin/subcycling.py).
+    each coupled FE zone step its bulk at m x dt (nodal partition, arlequin/stepping/subcycling.py).
     """
 
     end: PositiveTime

@@ -265,7 +265,7 @@ def write_crater_csv(path: str | os.PathLike, figures: Mapping[str, float], meth
     residual_velocity`` (m, m, m, m/s; DECK.md, Results) from ``figures``, then ``method``: one
     quoted text cell saying how each figure was measured (a plain CSV reader parses it).
     """
-    from arlequin.crater import CRATER_COLUMNS
+    from arlequin.analysis.crater import CRATER_COLUMNS
 
     header = ",".join((*CRATER_COLUMNS, "method")) + "\n"
     row = ",".join([*(format_cell(float(figures[c])) for c in CRATER_COLUMNS), format_cell(str(method))])

@@ -33,8 +33,8 @@ ROWS = 25  # rows kept per table
 
 def shortened_run(stem: str, out_dir: Path) -> tuple[list[str], np.ndarray, dict]:
     """Run deck ``stem`` shortened; return probe names, a (ROWS, 1 + n_probes) table, the summary."""
+    from arlequin.app.runner import run_deck
     from arlequin.deck import load_deck
-    from arlequin.runner import run_deck
 
     deck = load_deck(DECKS / f"{stem}.yaml", [*SHORTENED[stem], "output.fields=null"])
     summary = run_deck(deck, out_dir, quiet=True)

@@ -11,7 +11,7 @@ import csv
 import numpy as np
 import pytest
 
-from arlequin.beam_analysis import (
+from arlequin.validation.beam import (
     cantilever_static_tip,
     euler_bernoulli_cantilever_frequency,
     first_period_and_static,

@@ -1,6 +1,6 @@
 """A single pulse crossing the FE-SPH overlap: reflected and transmitted amplitudes (issue 4).
 
-Scene and measures: arlequin/pulse.py. A nu = 0 bar of 2 x 2 mm section, hexahedra 1 mm long
+Scene and measures: arlequin/validation/pulse.py. A nu = 0 bar of 2 x 2 mm section, hexahedra 1 mm long
 with one element across the section (the four corner node lines then carry the same axial
 velocity, so the FE probe reads the section-mean wave), SPH at 1:1, 1:2, 1:4, an overlap 2
 elements thick and a raised-cosine pulse 10 elements long driven at x = 0. The reflection is
@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import pytest
 
-from arlequin.pulse import PulseScene, measure, pulse_amplitudes
+from arlequin.validation.pulse import PulseScene, measure, pulse_amplitudes
 
 PAPER = (0.999, 0.001)  # (w_sph, w_fe), the paper's weights
 HALF = (0.5, 0.5)

@@ -14,8 +14,8 @@ import csv
 import numpy as np
 import pytest
 
+from arlequin.app.runner import run_deck
 from arlequin.deck import load_deck_text
-from arlequin.runner import run_deck
 
 DECK = """
 materials:

@@ -15,9 +15,9 @@ import os
 import pytest
 from click.testing import CliRunner
 
-from arlequin import cost
+from arlequin.app import cost
+from arlequin.app.sweep import combinations, parse_vary, read_table, run_folder, run_one, sweep
 from arlequin.cli import main
-from arlequin.sweep import combinations, parse_vary, read_table, run_folder, run_one, sweep
 from tests.conftest import DECKS
 
 BAR = str(DECKS / "bar_fe.yaml")
@@ -127,7 +127,7 @@ def test_rerunning_the_same_sweep_reuses_finished_runs_and_runs_only_new_ones(lo
 
 
 def test_a_changed_program_source_is_not_reused(tmp_path, monkeypatch):
-    import arlequin.sweep as sw
+    import arlequin.app.sweep as sw
 
     out = tmp_path / "s"
     log = []
@@ -237,7 +237,7 @@ def test_run_summary_records_the_predicted_wall_time_and_the_measured_ratio(run_
 
 
 def _model(deck):
-    from arlequin.model import build_model
+    from arlequin.model.builder import build_model
 
     return build_model(deck)
 
@@ -268,7 +268,7 @@ def test_memory_estimate_matches_what_the_model_allocates():
     import tracemalloc
 
     from arlequin.deck import load_deck
-    from arlequin.model import build_model
+    from arlequin.model.builder import build_model
 
     deck = load_deck(BAR, ["output.fields=null"])
     build_model(deck)  # warm: numba and caches allocate on a first build

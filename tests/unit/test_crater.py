@@ -1,4 +1,4 @@
-"""Crater measures (arlequin/crater.py), crater.csv and their check against ``reference.crater``."""
+"""Crater measures (arlequin/analysis/crater.py), crater.csv and their check against ``reference.crater``."""
 
 from __future__ import annotations
 
@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
+from arlequin.analysis.crater import CRATER_COLUMNS, compare_crater, measure_crater
+from arlequin.app.sweep import figures
 from arlequin.cli import main
-from arlequin.crater import CRATER_COLUMNS, compare_crater, measure_crater
 from arlequin.deck import load_deck
 from arlequin.deck.schema import ReferenceCraterSpec
 from arlequin.sph.particles import lattice_points
-from arlequin.sweep import figures
 from tests.unit.impact_scene import ogive_into_block
 
 S = 1e-3  # spacing (m)

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from arlequin.extrema import Extremum, find_extrema, parabola_vertex
+from arlequin.analysis.extrema import Extremum, find_extrema, parabola_vertex
 
 
 def test_parabola_refinement_recovers_the_exact_vertex_of_a_nonuniformly_sampled_parabola():

@@ -161,8 +161,8 @@ def test_dead_step_compression_turns_at_the_energy_root_with_neo_hookean_and_col
     # Safety 0.05: at the turning point of this one-mass oscillator the leapfrog kinetic energy
     # v^(n-1/2).v^(n+1/2) is -(a dt / 2)^2 m / 2 < 0, which the solver's bound (1e-3 of the
     # energy put in) refuses at safety 0.1.
+    from arlequin.app.runner import run_deck
     from arlequin.deck import load_deck_text
-    from arlequin.runner import run_deck
 
     deck = load_deck_text(CUBE.replace("MODEL", model), tmp_path)
     summary = run_deck(deck, tmp_path / "out", quiet=True)

@@ -12,7 +12,7 @@ import time
 import numpy as np
 import pytest
 
-from arlequin.extrema import Extremum
+from arlequin.analysis.extrema import Extremum
 from arlequin.results.summary import TMP_PREFIX, to_jsonable, write_summary
 from arlequin.results.tables import (
     EXTREMA_COLUMNS,

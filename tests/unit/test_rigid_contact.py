@@ -1,4 +1,4 @@
-"""Rigid bodies (arlequin/rigid.py) and their penalty contact with SPH particles (arlequin/contact.py)."""
+"""Rigid bodies (arlequin/contact/rigid.py) and their penalty contact with SPH particles (arlequin/contact/penalty.py)."""
 
 from __future__ import annotations
 
@@ -8,11 +8,11 @@ import math
 import numpy as np
 import pytest
 
+from arlequin.app.runner import run_deck
+from arlequin.contact.rigid import RigidBody, Shape, profile_distance
 from arlequin.deck import load_deck_text
-from arlequin.model import build_model
-from arlequin.rigid import RigidBody, Shape, profile_distance
-from arlequin.runner import run_deck
-from arlequin.solver import run
+from arlequin.model.builder import build_model
+from arlequin.stepping.solver import run
 from tests.unit.impact_scene import ogive_into_block
 
 SHAPES = {

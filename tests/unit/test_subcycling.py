@@ -1,4 +1,4 @@
-"""Subcycling of coupled FE zones (time.subcycling, arlequin/subcycling.py).
+"""Subcycling of coupled FE zones (time.subcycling, arlequin/stepping/subcycling.py).
 
 Small mixed bars (decks/bar_mixed.yaml with a 2 x 2 mm section): FE cubes of 1 mm on
 [0, 25 mm], SPH on [23, 36 mm], overlap [23, 25 mm], nu = 0.
@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from arlequin.deck import DeckError, load_deck_text
-from arlequin.model import build_model
-from arlequin.solver import run
+from arlequin.model.builder import build_model
+from arlequin.stepping.solver import run
 
 DECK = """
 materials:
@@ -59,7 +59,7 @@ class _Rows:
         self.steps, self.rows = [], []
 
     def sample(self, step, t, model, bal, dt, last=False):
-        from arlequin.observers import probe_value
+        from arlequin.results.recorder import probe_value
 
         self.steps.append(step)
         self.rows.append([t, bal.kinetic, bal.internal, bal.hourglass, bal.total, *bal.momentum, bal.residual,

@@ -237,7 +237,7 @@ def lobe_maxima(t, u, count: int, level: float = 0.5) -> list[Lobe]:
     maximum and its two neighbours (:func:`arlequin.extrema.parabola_vertex`). An excursion still
     open at the end of the record is not counted. Returns at most ``count`` lobes.
     """
-    from arlequin.extrema import parabola_vertex
+    from arlequin.analysis.extrema import parabola_vertex
 
     t = np.asarray(t, dtype=np.float64)
     u = np.asarray(u, dtype=np.float64)

@@ -1,7 +1,7 @@
 """Penalty contact between a rigid body and the particles of an SPH zone (node-to-surface).
 
 For each particle at x_i = X_i + u_i with signed distance g_i = g(x_i) < 0 (inside the body,
-:mod:`arlequin.rigid`) and outward normal n_i = grad g (x_i):
+:mod:`arlequin.contact.rigid`) and outward normal n_i = grad g (x_i):
 
     f_i = -k_i g_i n_i          (on the particle, pushing it out along the body's normal)
     F_body = -sum_i f_i         (on the body: equal and opposite, so momentum is conserved)
@@ -41,7 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from arlequin.rigid import signed_distance
+from arlequin.contact.rigid import signed_distance
 
 #: k_i = KAPPA_AUTO m_i / dt_stable^2 for ``stiffness: auto`` (see the module docstring)
 KAPPA_AUTO = 0.25

@@ -381,7 +381,7 @@ def summary_fields(deck, model, summary: dict) -> dict:
                 "busy_threads": busy,
                 "calibration": est.calibration,
                 "note": "fresh-process estimate: build measured, stepping and output from the "
-                        "calibration (arlequin.cost)",
+                        "calibration (arlequin.app.cost)",
             },
         }
     except Exception as err:  # noqa: BLE001 - the estimate must never spoil a run's record
@@ -439,7 +439,7 @@ def calibrate(threads: int | None = None, log=None) -> Calibration:
 
 def _run_probe(kind: str, threads: int) -> dict:
     env = {**os.environ, "NUMBA_NUM_THREADS": str(threads), NO_COST_ENV: "1"}
-    code = f"import json, arlequin.cost as c; print('@@' + json.dumps(c._probe({kind!r})))"
+    code = f"import json, arlequin.app.cost as c; print('@@' + json.dumps(c._probe({kind!r})))"
     res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600)
     for line in res.stdout.splitlines():
         if line.startswith("@@"):
@@ -477,8 +477,8 @@ def _sph_part(lo, hi, spacing, smoothing=1.0):
 
 
 def _timed_run(text: str, out: Path, repeats: int = 1) -> list[dict]:
+    from arlequin.app.runner import run_deck
     from arlequin.deck import load_deck_text
-    from arlequin.runner import run_deck
 
     res = []
     for _ in range(repeats):
@@ -519,7 +519,7 @@ def _loop_warm(text: str, out: Path, repeats: int = 2) -> dict:
 def _probe(kind: str) -> dict:
     """One calibration process (run fresh): the unit costs of one zone kind, as a dict."""
     from arlequin.deck import load_deck_text
-    from arlequin.model import build_model
+    from arlequin.model.builder import build_model
 
     tmp = Path(tempfile.mkdtemp(prefix="arlequin-calibration-"))
     out: dict = {}

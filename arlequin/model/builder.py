@@ -23,7 +23,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from arlequin import geometry
 from arlequin.deck import DeckError
 from arlequin.deck.errors import NO_VALUE, Issue
 from arlequin.fe.hex8 import shape_functions
@@ -31,6 +30,7 @@ from arlequin.fe.kernels import lumped_masses
 from arlequin.fe.mesh import box_mesh, read_mesh
 from arlequin.fe.zone import FEZone
 from arlequin.materials import build_material
+from arlequin.model import geometry
 from arlequin.sph.particles import lattice_points
 from arlequin.sph.zone import SPHZone
 
@@ -46,7 +46,7 @@ class ZoneState:
     ----------
     name, kind : str
         Part name and ``"fe"``, ``"sph"`` or ``"rigid"`` (one point: the body's nose tip,
-        arlequin/rigid.py).
+        arlequin/contact/rigid.py).
     physics : FEZone | SPHZone | RigidBody
         Internal-force kernels and their arrays.
     X : (n, 3) float64, m
@@ -65,7 +65,7 @@ class ZoneState:
         1/mass on free components, 0 elsewhere.
     subcycle : Subcycle | None
         The partition of a subcycled FE zone; its ``a`` is then the kick acceleration of the step
-        (arlequin/subcycling.py).
+        (arlequin/stepping/subcycling.py).
     """
 
     name: str
@@ -156,7 +156,7 @@ class Model:
     warnings: list
     #: fine steps per coarse step of the subcycled FE zones (1: no subcycling)
     substeps: int = 1
-    #: penalty contacts rigid body <-> SPH zone (arlequin/contact.py)
+    #: penalty contacts rigid body <-> SPH zone (arlequin/contact/penalty.py)
     contacts: list = field(default_factory=list)
 
     def subcycling(self) -> dict:
@@ -498,8 +498,8 @@ def build_model(deck) -> Model:
 
 
 def _rigid_zone(name, part, material_spec) -> ZoneState:
-    """A rigid part as a zone of one point, its nose tip (arlequin/rigid.py)."""
-    from arlequin.rigid import RigidBody
+    """A rigid part as a zone of one point, its nose tip (arlequin/contact/rigid.py)."""
+    from arlequin.contact.rigid import RigidBody
 
     body = RigidBody.from_spec(part, float(material_spec.density))
     X = body.tip0[None, :].copy()
@@ -541,8 +541,8 @@ def _rigid_symmetry(deck, zones) -> None:
 
 
 def _contacts(deck, zones, name_to_zone, dt_stable: float, warnings: list):
-    """The penalty contacts and the stable step they allow (arlequin/contact.py)."""
-    from arlequin.contact import KAPPA_AUTO, RigidContact
+    """The penalty contacts and the stable step they allow (arlequin/contact/penalty.py)."""
+    from arlequin.contact.penalty import KAPPA_AUTO, RigidContact
 
     out = []
     for spec in deck.contacts:
@@ -565,13 +565,13 @@ def _contacts(deck, zones, name_to_zone, dt_stable: float, warnings: list):
 
 
 def _subcycle(deck, zones, couplings, prescribed, dts, dt, n_steps) -> tuple[int, int]:
-    """Partition every coupled FE zone for one common ratio m (arlequin/subcycling.py).
+    """Partition every coupled FE zone for one common ratio m (arlequin/stepping/subcycling.py).
 
     m = min over those zones of max(1, floor(safety dt_zone / dt)); the step count is rounded
     up to a multiple of m (down, to at least m, under time.max_steps) so the run ends at a
     coarse time. Returns (m, n_steps).
     """
-    from arlequin.subcycling import Subcycle, substep_ratio
+    from arlequin.stepping.subcycling import Subcycle, substep_ratio
 
     coupled = sorted({c.fe for c in couplings})
     if not coupled:

@@ -2,7 +2,7 @@
 
 The :class:`Recorder` is the solver's observer. It reads the state at t^n (u^n, v^{n-1/2},
 a^n, so v^n = v^{n-1/2} + dt/2 a^n, the average of the two half-step velocities; on the coarse
-nodes of a subcycled zone a^n is the kick acceleration of the coarse time, arlequin/subcycling.py)
+nodes of a subcycled zone a^n is the kick acceleration of the coarse time, arlequin/stepping/subcycling.py)
 and hands rows and frames to the writers; it does no physics beyond interpolation.
 """
 

@@ -15,16 +15,16 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from arlequin import __version__
-from arlequin.cost import record_cost
-from arlequin.crater import compare_crater, depth_below_face, measure_crater
+from arlequin.analysis.crater import compare_crater, depth_below_face, measure_crater
+from arlequin.analysis.extrema import find_extrema
+from arlequin.app.cost import record_cost
 from arlequin.deck import DeckError
-from arlequin.extrema import find_extrema
-from arlequin.model import build_model
-from arlequin.observers import ENERGY_COLUMNS, Recorder
+from arlequin.model.builder import build_model
 from arlequin.results.fields import Block, FieldWriter
+from arlequin.results.recorder import ENERGY_COLUMNS, Recorder
 from arlequin.results.summary import write_summary
 from arlequin.results.tables import CSVTable, write_crater_csv, write_extrema_csv
-from arlequin.solver import Instability, run
+from arlequin.stepping.solver import Instability, run
 
 
 def default_output_dir(deck) -> Path:
@@ -216,7 +216,7 @@ def _check_crater_face(deck, model) -> None:
 
 
 def crater_figures(spec, model, recorder):
-    """The crater measures (arlequin/crater.py) of a finished run for ``output.crater`` ``spec``.
+    """The crater measures (arlequin/analysis/crater.py) of a finished run for ``output.crater`` ``spec``.
 
     The face is ``spec.face.plane`` (reference configuration); its outward normal points away
     from the target's particle centroid. The deepest nose-tip position along that normal comes

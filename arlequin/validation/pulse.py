@@ -349,8 +349,8 @@ class PulseResult:
 
 
 def _run(text: str, out: Path):
+    from arlequin.app.runner import run_deck
     from arlequin.deck import load_deck_text
-    from arlequin.runner import run_deck
 
     t0 = time.perf_counter()
     deck = load_deck_text(text, out)

@@ -1,6 +1,6 @@
 """The explicit central-difference loop with the Arlequin multiplier correction (METHOD.md §5).
 
-Orchestration only: the arithmetic is in the zones' kernels, :mod:`arlequin.central_difference`
+Orchestration only: the arithmetic is in the zones' kernels, :mod:`arlequin.stepping.central_difference`
 and the coupling operators; sampling and writing go through the ``observer`` passed in.
 """
 
@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from arlequin.central_difference import (
+from arlequin.stepping.central_difference import (
     free_acceleration,
     kick_drift,
     leapfrog_energy_momentum,
@@ -91,7 +91,7 @@ def _external_forces(model, t: float, coarse: bool = True) -> None:
 
 
 def _internal_forces(model, dt: float, timer: PhaseTimer, full: bool = True) -> None:
-    """F_int at the current u; a subcycled FE zone gives the step's kick force (arlequin/subcycling.py):
+    """F_int at the current u; a subcycled FE zone gives the step's kick force (arlequin/stepping/subcycling.py):
     its E_small elements, plus m times the others when ``full`` (a coarse time)."""
     for z in model.zones:
         if z.kind == "fe":
@@ -112,7 +112,7 @@ def _internal_forces(model, dt: float, timer: PhaseTimer, full: bool = True) -> 
 
 
 def _contact_forces(model, timer: PhaseTimer) -> None:
-    """Penalty contact forces at the current positions, added to f_int of both sides (arlequin/contact.py)."""
+    """Penalty contact forces at the current positions, added to f_int of both sides (arlequin/contact/penalty.py)."""
     for c in model.contacts:
         c.apply(model.zones)
     if model.contacts:
@@ -134,7 +134,7 @@ def _accelerations(model, t_half_next: float, dt: float, timer: PhaseTimer) -> N
     """Free accelerations, prescribed components, then the multiplier correction.
 
     For a subcycled zone f_int and f_ext are the step's kick forces, so ``a`` is the kick
-    acceleration (arlequin/subcycling.py).
+    acceleration (arlequin/stepping/subcycling.py).
     """
     for z in model.zones:
         free_acceleration(z.f_ext, z.f_int, z.minv, z.a)

@@ -1,0 +1,1 @@
+"""Post-processing of a run: extrema of probe histories, crater measures, comparison with `reference:`."""

@@ -1,0 +1,1 @@
+"""Impact: rigid bodies and penalty contact."""

@@ -1,0 +1,1 @@
+"""From a validated deck to arrays: the staged builder, the state dataclasses, geometry."""

@@ -1,0 +1,1 @@
+"""Time integration: the central-difference kernels, the solver loop and per-zone steps (subcycling)."""
