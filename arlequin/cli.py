@@ -23,10 +23,12 @@ def _load(deck_path, overrides):
 
 
 def _run(deck, out, quiet):
+    """Run ``deck``; ``summary.json`` gets the cost estimate against the measured wall time."""
+    from arlequin.app.estimate import record_cost
     from arlequin.app.runner import run_deck
 
     try:
-        return run_deck(deck, Path(out) if out else None, quiet=quiet)
+        return run_deck(deck, Path(out) if out else None, quiet=quiet, after=record_cost)
     except DeckError as err:
         click.echo(f"error: {deck.path}: the deck is not valid\n{err}", err=True)
         sys.exit(EXIT_DECK)
@@ -77,11 +79,11 @@ def validate_cmd(deck, overrides, no_estimate, recalibrate):
 
     The model is built (and the build timed); the stepping and output time come from a
     calibration measured once on this machine (about 30 s) and cached per version and thread
-    count (see arlequin.app.cost).
+    count (see arlequin.app.calibration).
     """
     import time
 
-    from arlequin.app import cost
+    from arlequin.app import calibration, estimate, features
     from arlequin.model.builder import build_model
 
     d = _load(deck, overrides)
@@ -105,9 +107,9 @@ def validate_cmd(deck, overrides, no_estimate, recalibrate):
     click.echo(f"  steps        {model.n_steps}")
     if model.substeps > 1:
         click.echo(f"  subcycling   m = {model.substeps}: coupled FE bulk at {model.substeps * model.dt:.4e} s")
-    feat = cost.features(d, model)
+    feat = features.features(d, model)
     n_hist = feat["probe_samples"] * (feat["probes"] + 1)
-    click.echo(f"  memory       {(cost.memory_bytes(model) + 32 * n_hist) / 2**20:.1f} MiB "
+    click.echo(f"  memory       {(features.memory_bytes(model) + 32 * n_hist) / 2**20:.1f} MiB "
                "(state, kernel and coupling arrays, probe history)")
     if feat["frames"]:
         click.echo(f"  fields       {feat['frames']} frames, {8 * feat['frames'] * feat['frame_values'] / 2**20:.1f} MiB")
@@ -115,11 +117,11 @@ def validate_cmd(deck, overrides, no_estimate, recalibrate):
         click.echo(f"  warning: {w}")
     if no_estimate:
         return
-    path = cost.calibration_path()
+    path = calibration.calibration_path()
     if recalibrate and path.exists():
         path.unlink()
-    cal = cost.load_calibration(log=lambda m: click.echo(f"  {m}", err=True))
-    est = cost.predict(d, model, build_time, cal, str(path))
+    cal = calibration.load_calibration(log=lambda m: click.echo(f"  {m}", err=True))
+    est = estimate.predict(d, model, build_time, cal, str(path))
     click.echo(f"  wall time    {est.wall_time:.3g} s predicted: build {est.build:.3g} s (measured), "
                f"stepping {est.loop - est.output:.3g} s ({est.step * 1e3:.3g} ms/step), "
                f"output {est.output:.3g} s")
@@ -136,7 +138,7 @@ def validate_cmd(deck, overrides, no_estimate, recalibrate):
 @click.option("-q", "--quiet", is_flag=True)
 def check_cmd(deck, out, overrides, quiet):
     """Run DECK and compare it with its ``reference:`` section; exit 1 on a miss."""
-    from arlequin.app.runner import compare_crater_reference, compare_reference
+    from arlequin.analysis.reference import compare_crater_reference, compare_reference
 
     d = _load(deck, overrides)
     if d.reference is None:

@@ -46,7 +46,7 @@ def explicit_loop(zone: FEZone, n_steps: int, dt: float, u, v, a, f, neg_inv_m) 
     """n_steps of central differences: v += dt a; u += dt v; f = f_int(u); a = -f / m."""
     for _ in range(n_steps):
         kick_drift(dt, a, v, u)
-        zone.internal_forces(u, dt, f)
+        zone.internal_forces(u, v, dt, f)
         accelerations(f, neg_inv_m, a)
 
 

@@ -65,7 +65,7 @@ def run(spacing, smoothing, kernel, hourglass, viscosity, safety, t_end=21.5e-6)
     near = xs[np.argsort(np.abs(xs - 18e-3))[:4]]
     lag = np.array([np.prod([(18e-3 - xm) / (xk - xm) for xm in near if xm != xk]) for xk in near])
     planes = [np.nonzero(np.abs(X[:, 0] - xk) < 1e-3 * spacing)[0] for xk in near]
-    dt = safety * zone.stable_dt(v)
+    dt = safety * zone.stable_dt(u, v)
     steps = int(np.ceil(t_end / dt))
     ts, ys = [0.0], [1.0]
     wall = time.perf_counter()

@@ -98,7 +98,8 @@ def _finite_files(out: Path) -> bool:
 
 def run_case(deck: str, overrides: list[str], fields: bool = False) -> dict:
     """One run in this process; the figures of the map."""
-    from arlequin.app.runner import compare_reference, run_deck
+    from arlequin.analysis.reference import compare_reference
+    from arlequin.app.runner import run_deck
     from arlequin.deck import load_deck
 
     with tempfile.TemporaryDirectory(prefix="arlequin-stability-") as tmp:

@@ -171,7 +171,7 @@ def _read_json(path: Path):
 
 def figures(deck, summary: dict) -> dict:
     """The table figures of one run's summary: sizes, extrema, errors against the reference."""
-    from arlequin.app.runner import compare_crater_reference, compare_reference
+    from arlequin.analysis.reference import compare_crater_reference, compare_reference
 
     out = {"wall_time": summary.get("wall_time"), "steps": summary.get("steps"), "dt": summary.get("dt"),
            **dict(summary.get("sizes") or {}),
@@ -316,11 +316,11 @@ def sweep(deck_path, vary, out_dir, jobs: int = 1, base_overrides=(), scheduler:
             + (f", error {row['error']:.3g}" if isinstance(row.get("error"), float) else ""))
         write_table([rows[j] for j in sorted(rows)], keys, table)
 
-    from arlequin.app import cost
-    if tasks and scheduler is None and not os.environ.get(cost.NO_COST_ENV):
+    from arlequin.app import calibration
+    if tasks and scheduler is None and not os.environ.get(calibration.NO_COST_ENV):
         # measure the cost calibration once, before the runs compete for the cores
         try:
-            cost.load_calibration(threads, log=log)
+            calibration.load_calibration(threads, log=log)
         except Exception as err:  # noqa: BLE001 - the estimate is optional
             log(f"no cost calibration: {err}")
     if tasks:

@@ -303,8 +303,8 @@ def perpendicular(axis: np.ndarray) -> np.ndarray:
 class RigidBody:
     """The physics of a rigid zone: its shape and attitude (the state is the zone's arrays).
 
-    It answers the zone interface the solver and the writers call (no internal force, no stored
-    energy, no stable-step limit of its own).
+    It implements the zone interface :class:`arlequin.model.zone.ZonePhysics` (no internal
+    force, no stored energy, no stable-step limit of its own, no field but zeros).
 
     Attributes
     ----------
@@ -317,8 +317,8 @@ class RigidBody:
         The whole body's mass (the zone's mass is the modelled share under symmetry planes).
     """
 
-    f_viscous = None
-    n_elements = 0
+    #: what the zone's one point is called in messages (zone interface)
+    point_name = "body"
 
     def __init__(self, shape: Shape, axis, tip0, full_mass: float):
         self.shape = shape
@@ -357,7 +357,21 @@ class RigidBody:
 
     # ------------------------------------------------------------------ the zone interface
     def internal_forces(self, u, v, dt, f_int) -> None:
+        """No internal force (the contact forces are added to f_int after this call)."""
         f_int[:] = 0.0
+
+    def kick_external(self, f_ext) -> None:
+        """The kick uses the external forces as they are."""
+
+    def viscous_forces(self) -> None:
+        return None
+
+    def health(self) -> None:
+        return None
+
+    def stable_dt(self, u=None, v=None) -> float:
+        """inf: a rigid body does not limit the step (the contact penalty does, elsewhere)."""
+        return math.inf
 
     def strain_energy(self) -> float:
         return 0.0
@@ -368,11 +382,17 @@ class RigidBody:
     def damage_dissipation(self) -> float:
         return 0.0
 
-    def stable_dt(self, v=None) -> float:
-        return math.inf
+    def field_mesh(self) -> tuple[str, None]:
+        """("points", None): the zone's one point."""
+        return "points", None
 
-    def particle_stress(self) -> np.ndarray:
-        return np.zeros((1, 6))
+    def field(self, name: str):
+        """("node", zeros (1, 6)) for "stress", ("node", zeros (1,)) for "damage", else None."""
+        if name == "stress":
+            return "node", np.zeros((1, 6))
+        if name == "damage":
+            return "node", np.zeros(1)
+        return None
 
-    def neighbour_counts(self) -> np.ndarray:
-        return np.zeros(1, dtype=np.int64)
+    def sizes(self) -> dict[str, int]:
+        return {"rigid_bodies": 1}

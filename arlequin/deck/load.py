@@ -11,6 +11,7 @@ expressions go through :mod:`arlequin.deck.expr`.
 from __future__ import annotations
 
 import difflib
+import functools
 import hashlib
 import re
 from collections.abc import Sequence
@@ -30,7 +31,6 @@ from arlequin.deck.schema import (
     Deck,
     InitialSpec,
     LoadSpec,
-    MaterialSpec,
     OutputSpec,
     PartSpec,
     ReferenceSpec,
@@ -72,22 +72,6 @@ _LIST_SECTIONS = {
     "constraints": ConstraintSpec,
     "loads": LoadSpec,
     "contacts": ContactSpec,
-}
-_ADAPTERS = {
-    tp: TypeAdapter(tp)
-    for tp in (
-        schema.Text,
-        MaterialSpec,
-        PartSpec,
-        CouplingSpec,
-        InitialSpec,
-        ConstraintSpec,
-        LoadSpec,
-        ContactSpec,
-        TimeSpec,
-        OutputSpec,
-        ReferenceSpec,
-    )
 }
 _QUANTITY_DIMENSION = {
     "displacement": "length",
@@ -322,7 +306,24 @@ def _strip_tags(loc: tuple) -> tuple:
     return tuple(p for p in loc if not (isinstance(p, str) and p.startswith("@")))
 
 
+def _member(root, loc: tuple) -> tuple[str, str, tuple[str, ...]] | None:
+    """``(key, value, all values)`` when ``loc`` is a key of one member of the tagged union
+    ``root`` (a part of kind ``value``, a material of model ``value``), else None."""
+    union = schema.union_choices(root)
+    if union is None or len(loc) != 2 or not str(loc[0]).startswith("@"):
+        return None
+    key, values = union
+    return key, str(loc[0])[1:], values
+
+
 def _unknown_key_rule(root, loc: tuple) -> str:
+    member = _member(root, loc)
+    if member is not None:
+        # a key of other members of the union: say which (`beta` on an elastic material)
+        key, own, values = member
+        others = [v for v in values if v != own and loc[1] in schema.allowed_keys(root, ("@" + v,))]
+        if others:
+            return f"only for {key} {' | '.join(others)}"
     allowed = schema.allowed_keys(root, loc[:-1])
     if not allowed:
         return "unknown key"
@@ -332,7 +333,18 @@ def _unknown_key_rule(root, loc: tuple) -> str:
     return f"unknown key (allowed: {', '.join(allowed)})"
 
 
+def _missing_key_rule(root, loc: tuple) -> str:
+    member = _member(root, loc)
+    if member is not None:
+        # a key that only some members of the union require: say whose (`young` of an elastic)
+        key, own, values = member
+        if not all(loc[1] in schema.allowed_keys(root, ("@" + v,)) for v in values):
+            return f"required key missing (for {key} {own})"
+    return "required key missing"
+
+
 def _translate(exc: ValidationError, root, prefix: tuple, src: _Source) -> None:
+    union = schema.union_choices(root)
     for err in exc.errors(include_url=False):
         raw_loc = tuple(err["loc"])
         loc = prefix + _strip_tags(raw_loc)
@@ -343,22 +355,20 @@ def _translate(exc: ValidationError, root, prefix: tuple, src: _Source) -> None:
             for sub, rule, bad in ctx["issues"]:
                 src.add(loc + tuple(sub), rule, bad)
         elif kind == "missing":
-            src.add(loc, "required key missing")
+            src.add(loc, _missing_key_rule(root, raw_loc))
         elif kind == "extra_forbidden":
             src.add(loc, _unknown_key_rule(root, raw_loc))
         elif kind in ("model_type", "model_attributes_type", "dict_type", "mapping_type"):
             src.add(loc, "must be a mapping", value)
         elif kind in ("tuple_type", "list_type", "iterable_type"):
             src.add(loc, "must be a list", value)
-        elif kind == "union_tag_invalid":
-            kinds = " | ".join(schema.PART_KINDS)
-            src.add(loc + ("kind",), f"must be one of {kinds}", value.get("kind", NO_VALUE))
-        elif kind == "union_tag_not_found":
-            if isinstance(value, dict) and "kind" in value:
-                kinds = " | ".join(schema.PART_KINDS)
-                src.add(loc + ("kind",), f"must be one of {kinds}", value["kind"])
+        elif kind in ("union_tag_invalid", "union_tag_not_found") and union is not None:
+            key, values = union
+            options = " | ".join(values)
+            if isinstance(value, dict) and key in value:
+                src.add(loc + (key,), f"must be one of {options}", value[key])
             elif isinstance(value, dict):
-                src.add(loc + ("kind",), f"required key missing ({' | '.join(schema.PART_KINDS)})")
+                src.add(loc + (key,), f"required key missing ({options})")
             else:
                 src.add(loc, "must be a mapping", value)
         elif kind in ("too_short", "too_long"):
@@ -370,9 +380,15 @@ def _translate(exc: ValidationError, root, prefix: tuple, src: _Source) -> None:
             src.add(loc, err["msg"][:1].lower() + err["msg"][1:], value)
 
 
+@functools.cache
+def _adapter(root) -> TypeAdapter:
+    """The validator of deck type ``root`` (a section model, PartSpec, the material union)."""
+    return TypeAdapter(root)
+
+
 def _validate(root, value, prefix: tuple, context: dict, src: _Source):
     try:
-        return _ADAPTERS[root].validate_python(value, context=context)
+        return _adapter(root).validate_python(value, context=context)
     except ValidationError as exc:
         _translate(exc, root, prefix, src)
         return _FAILED
@@ -556,9 +572,6 @@ def _check_available(data: dict, src: _Source) -> None:
             continue  # reported by validation
         if friction > 0.0:
             gate("friction", ("contacts", i, "friction"))
-    for name, material in _mapping(data.get("materials")).items():
-        if _get(material, "model") == "mazars":
-            gate("mazars", ("materials", name, "model"))
 
 
 # --------------------------------------------------------------------------------------------
@@ -587,7 +600,7 @@ def _validate_sections(data: dict, base_dir: Path, src: _Source) -> dict:
         title = _validate(schema.Text, data["title"], ("title",), context, src)
         validated["title"] = title if title is not _FAILED else ""
 
-    for key, spec in (("materials", MaterialSpec), ("parts", PartSpec)):
+    for key, spec in (("materials", schema.material_spec()), ("parts", PartSpec)):
         raw = data.get(key)
         if raw is None:
             continue

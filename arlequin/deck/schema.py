@@ -1,4 +1,5 @@
-"""The typed, frozen description of a deck; every default lives here and nowhere else.
+"""The typed, frozen description of a deck; every default lives here, or for a material's keys
+in its own module (the materials registry).
 
 Each deck section is a frozen pydantic model whose attribute names are the deck keys
 (``part.spacing``, ``part.mesh.box.cells``, ``deck.time.safety``). Numeric fields accept a number
@@ -6,14 +7,22 @@ in SI or a string with a unit of the right dimension (:mod:`arlequin.deck.units`
 SI after validation. Rules that involve several keys of one mapping are checked here; rules across
 sections (names that must exist) are checked by :mod:`arlequin.deck.load`.
 
+Parts and materials are discriminated unions: ``kind`` picks the part class, ``model`` the
+material class. The material classes are not defined here: each material module of
+:data:`arlequin.materials.MATERIALS` declares its keys as a ``Spec`` subclass of
+:class:`~arlequin.deck.types.MaterialSpec`, and :func:`material_spec` assembles the union from
+the registry, so that adding a material is one module and one registry line.
+
 Validators raise ``PydanticCustomError("deck", ...)`` whose context carries
 ``issues = ((sub_path, rule, value), ...)`` so that :mod:`arlequin.deck.load` reports each problem
-at its own key path.
+at its own key path (the building blocks are in :mod:`arlequin.deck.types`).
 """
 
 from __future__ import annotations
 
+import functools
 import math
+import operator
 import os.path
 import re
 import types
@@ -28,24 +37,45 @@ from pydantic import (
     AfterValidator,
     BaseModel,
     BeforeValidator,
-    ConfigDict,
     Discriminator,
     PlainSerializer,
     PlainValidator,
     Tag,
+    TypeAdapter,
     model_validator,
 )
-from pydantic_core import PydanticCustomError, core_schema
+from pydantic_core import core_schema
 
 from arlequin.deck.errors import (
     FROM_DECK,
     FROM_OVERRIDE,
-    NO_VALUE,
     ExpressionError,
     Issue,
     UnitError,
 )
 from arlequin.deck.expr import Expression, compile_expression
+from arlequin.deck.types import (
+    Acceleration,
+    Force,
+    Length,
+    MaterialSpec,
+    NonNegative,
+    NonNegativeLength,
+    NonNegativeTime,
+    Number,
+    Positive,
+    PositiveLength,
+    PositiveMass,
+    PositiveTime,
+    Problems,
+    Spec,
+    Velocity,
+    choice,
+    fail,
+    flag,
+    integer,
+    quantity,
+)
 from arlequin.deck.units import is_quantity_text, split_quantity, to_si, to_si_any
 
 # --------------------------------------------------------------------------------------------
@@ -66,10 +96,6 @@ DEFAULT_WEIGHTS = MappingProxyType({"sph": 0.999, "fe": 0.001})
 DEFAULT_FIELD_VARIABLES = ("displacement", "velocity", "stress")
 #: Number of field frames when ``output.fields.every`` is not given: every = time.end / 50.
 DEFAULT_FIELD_FRAMES = 50
-#: Defaults of the Mazars keys (filled for model mazars only).
-MAZARS_DEFAULTS = MappingProxyType(
-    {"beta": 1.06, "equivalent_strain": "dynamic", "critical_damage": 0.99}
-)
 #: Tolerance on the sum of the coupling weights.
 WEIGHT_SUM_TOLERANCE = 1e-12
 
@@ -78,8 +104,8 @@ __all__ = [
     "DEFAULT_FIELD_VARIABLES",
     "DEFAULT_WEIGHTS",
     "FEATURE_NAMES",
-    "MAZARS_DEFAULTS",
     "NOT_AVAILABLE_YET",
+    "PART_KINDS",
     "WEIGHT_SUM_TOLERANCE",
     "BoxMeshSpec",
     "BoxSpec",
@@ -90,7 +116,6 @@ __all__ = [
     "CylinderShapeSpec",
     "CylinderSpec",
     "Deck",
-    "DelaySpec",
     "EnergySpec",
     "ExtremumSpec",
     "FEPartSpec",
@@ -118,34 +143,18 @@ __all__ = [
     "SphereSpec",
     "TimeSpec",
     "ViscositySpec",
+    "Spec",
     "allowed_keys",
+    "material_adapter",
+    "material_spec",
+    "material_union",
+    "union_choices",
 ]
 
 
 # --------------------------------------------------------------------------------------------
 # Error plumbing
 # --------------------------------------------------------------------------------------------
-def _fail(rule: str, value: object = NO_VALUE, sub: tuple = ()) -> PydanticCustomError:
-    return PydanticCustomError(
-        "deck", "{rule}", {"rule": rule, "issues": ((tuple(sub), rule, value),)}
-    )
-
-
-class _Problems:
-    """Collects the problems found by one model validator, raised together."""
-
-    def __init__(self) -> None:
-        self.items: list[tuple[tuple, str, object]] = []
-
-    def add(self, sub: str | tuple, rule: str, value: object = NO_VALUE) -> None:
-        self.items.append(((sub,) if isinstance(sub, (str, int)) else tuple(sub), rule, value))
-
-    def raise_any(self) -> None:
-        if self.items:
-            rule = "; ".join(rule for _, rule, _ in self.items)
-            raise PydanticCustomError("deck", "{rule}", {"rule": rule, "issues": tuple(self.items)})
-
-
 def _context(info) -> dict:
     return getattr(info, "context", None) or {}
 
@@ -153,97 +162,10 @@ def _context(info) -> dict:
 # --------------------------------------------------------------------------------------------
 # Value types
 # --------------------------------------------------------------------------------------------
-def _num(x: float) -> str:
-    return f"{x:g}"
-
-
-def _bounds_rule(gt, ge, lt, le) -> str:
-    lo, lo_in = (ge, True) if ge is not None else (gt, False)
-    hi, hi_in = (le, True) if le is not None else (lt, False)
-    if lo is not None and hi is not None:
-        return f"must be in {'[' if lo_in else '('}{_num(lo)}, {_num(hi)}{']' if hi_in else ')'}"
-    if lo is not None:
-        return f"must be {'>=' if lo_in else '>'} {_num(lo)}"
-    return f"must be {'<=' if hi_in else '<'} {_num(hi)}"
-
-
-def _quantity(dimension: str, gt=None, ge=None, lt=None, le=None):
-    """float in SI of ``dimension``, with optional bounds (checked after conversion)."""
-
-    def convert(value):
-        try:
-            return to_si(value, dimension)
-        except UnitError as exc:
-            raise _fail(exc.rule, exc.value) from None
-
-    metadata: list = [BeforeValidator(convert)]
-    if any(b is not None for b in (gt, ge, lt, le)):
-        rule = _bounds_rule(gt, ge, lt, le)
-
-        def check(x: float) -> float:
-            if (
-                (gt is not None and not x > gt)
-                or (ge is not None and not x >= ge)
-                or (lt is not None and not x < lt)
-                or (le is not None and not x <= le)
-            ):
-                raise _fail(rule, x)
-            return x
-
-        metadata.append(AfterValidator(check))
-    return Annotated[(float, *metadata)]
-
-
-def _integer(ge: int | None = None):
-    rule = "must be an integer" + (f" >= {ge}" if ge is not None else "")
-
-    def convert(value):
-        n = None
-        if isinstance(value, bool):
-            n = None
-        elif isinstance(value, int):
-            n = value
-        elif isinstance(value, float) and value.is_integer():
-            n = int(value)
-        elif isinstance(value, str) and split_quantity(value) is not None:
-            try:
-                x = to_si(value, "dimensionless")
-            except UnitError:
-                x = math.nan
-            n = int(x) if math.isfinite(x) and x.is_integer() else None
-        if n is None or (ge is not None and n < ge):
-            raise _fail(rule, value)
-        return n
-
-    return Annotated[int, BeforeValidator(convert)]
-
-
-def _flag():
-    rule = "must be true or false"
-
-    def check(value):
-        if not isinstance(value, bool):
-            raise _fail(rule, value)
-        return value
-
-    return Annotated[bool, BeforeValidator(check)]
-
-
-def _choice(*options: str):
-    rule = "must be one of " + " | ".join(options)
-
-    def check(value):
-        if not isinstance(value, str) or value not in options:
-            raise _fail(rule, value)
-        return value
-
-    return Annotated[Literal[options], BeforeValidator(check)]
-
-
 def _vector(n: int, what: str):
     def check(value):
         if not isinstance(value, (list, tuple)) or len(value) != n:
-            raise _fail(f"must be a list of {n} {what}", value)
+            raise fail(f"must be a list of {n} {what}", value)
         return value
 
     return BeforeValidator(check)
@@ -251,13 +173,13 @@ def _vector(n: int, what: str):
 
 def _nonzero(v: tuple) -> tuple:
     if not any(c != 0.0 for c in v):
-        raise _fail("must be a non-zero vector", list(v))
+        raise fail("must be a non-zero vector", list(v))
     return v
 
 
 def _name(value):
     if not isinstance(value, str) or not value.strip():
-        raise _fail("must be a name (a non-empty string)", value)
+        raise fail("must be a name (a non-empty string)", value)
     return value
 
 
@@ -266,58 +188,43 @@ _PROBE_NAME = re.compile(r"^[A-Za-z0-9_]+$")
 
 def _probe_name(value):
     if not isinstance(value, str) or not _PROBE_NAME.match(value):
-        raise _fail("must be a name of letters, digits and _", value)
+        raise fail("must be a name of letters, digits and _", value)
     return value
 
 
 def _name_list(value):
     if not isinstance(value, (list, tuple)) or len(value) == 0:
-        raise _fail("must be a non-empty list of names", value)
+        raise fail("must be a non-empty list of names", value)
     if all(isinstance(v, str) for v in value) and len(set(value)) != len(value):
-        raise _fail("must not list a name twice", value)
+        raise fail("must not list a name twice", value)
     return value
 
 
 def _name_pair(value):
     if not isinstance(value, (list, tuple)) or len(value) != 2:
-        raise _fail("must be a list of two part names", value)
+        raise fail("must be a list of two part names", value)
     if isinstance(value[0], str) and value[0] == value[1]:
-        raise _fail("must name two different parts", value)
+        raise fail("must name two different parts", value)
     return value
 
 
 def _text(value):
     if not isinstance(value, str):
-        raise _fail("must be a string", value)
+        raise fail("must be a string", value)
     return value
 
 
 def _file(value, info) -> Path:
     if not isinstance(value, str) or not value.strip():
-        raise _fail("must be a file path (a string)", value)
+        raise fail("must be a file path (a string)", value)
     path = Path(value).expanduser()
     if not path.is_absolute():
         path = Path(_context(info).get("base_dir") or ".") / path
     path = Path(os.path.normpath(os.path.abspath(path)))
     if not path.is_file():
-        raise _fail(f"file not found: {path}", value)
+        raise fail(f"file not found: {path}", value)
     return path
 
-
-Number = _quantity("dimensionless")
-NonNegative = _quantity("dimensionless", ge=0.0)
-Positive = _quantity("dimensionless", gt=0.0)
-Length = _quantity("length")
-NonNegativeLength = _quantity("length", ge=0.0)
-PositiveLength = _quantity("length", gt=0.0)
-NonNegativeTime = _quantity("time", ge=0.0)
-PositiveTime = _quantity("time", gt=0.0)
-PositiveMass = _quantity("mass", gt=0.0)
-PositivePressure = _quantity("pressure", gt=0.0)
-PositiveDensity = _quantity("density", gt=0.0)
-Velocity = _quantity("velocity")
-Acceleration = _quantity("acceleration")
-Force = _quantity("force")
 
 Name = Annotated[str, BeforeValidator(_name)]
 ProbeName = Annotated[str, BeforeValidator(_probe_name)]
@@ -325,7 +232,7 @@ Names = Annotated[tuple[Name, ...], BeforeValidator(_name_list)]
 PartPair = Annotated[tuple[Name, Name], BeforeValidator(_name_pair)]
 Text = Annotated[str, BeforeValidator(_text)]
 FilePath = Annotated[Path, PlainValidator(_file), PlainSerializer(str)]
-Axis = _choice("x", "y", "z")
+Axis = choice("x", "y", "z")
 
 Point = Annotated[tuple[Length, Length, Length], _vector(3, "lengths")]
 Direction = Annotated[
@@ -336,7 +243,7 @@ ForceVector = Annotated[tuple[Force, Force, Force], _vector(3, "forces")]
 AccelerationVector = Annotated[
     tuple[Acceleration, Acceleration, Acceleration], _vector(3, "accelerations")
 ]
-Cells = Annotated[tuple[_integer(1), _integer(1), _integer(1)], _vector(3, "integers")]
+Cells = Annotated[tuple[integer(1), integer(1), integer(1)], _vector(3, "integers")]
 
 
 def _component(dimension: str):
@@ -352,12 +259,12 @@ def _component(dimension: str):
                 return compile_expression(value)
             except ExpressionError as exc:
                 if split_quantity(value) is not None:
-                    raise _fail("unknown unit, and not a valid expression either", value) from None
-                raise _fail(f"invalid expression: {exc}", value) from None
+                    raise fail("unknown unit, and not a valid expression either", value) from None
+                raise fail(f"invalid expression: {exc}", value) from None
         try:
             return to_si(value, dimension)
         except UnitError as exc:
-            raise _fail(f"{exc.rule} or an expression", exc.value) from None
+            raise fail(f"{exc.rule} or an expression", exc.value) from None
 
     return Annotated[
         float | Expression,
@@ -373,7 +280,7 @@ def _any_quantity(value):
     try:
         return to_si_any(value)[0]
     except UnitError as exc:
-        raise _fail(exc.rule, exc.value) from None
+        raise fail(exc.rule, exc.value) from None
 
 
 AnyQuantity = Annotated[float, BeforeValidator(_any_quantity)]
@@ -458,12 +365,12 @@ def _history_from_deck(value, info) -> History:
         try:
             expression = compile_expression(text)
         except ExpressionError as exc:
-            raise _fail(f"{_HISTORY_RULE} (invalid expression: {exc})", value) from None
+            raise fail(f"{_HISTORY_RULE} (invalid expression: {exc})", value) from None
         if expression.variables - {"t"}:
-            raise _fail("a history expression may use t only", value)
+            raise fail("a history expression may use t only", value)
         return History("expression", expression=expression)
     if isinstance(value, dict):
-        problems = _Problems()
+        problems = Problems()
         for key in value:
             if key != "ramp":
                 problems.add(key, "unknown key (a history mapping is {ramp: duration})")
@@ -473,14 +380,14 @@ def _history_from_deck(value, info) -> History:
         try:
             duration = to_si(value["ramp"], "time")
         except UnitError as exc:
-            raise _fail(exc.rule, exc.value, ("ramp",)) from None
+            raise fail(exc.rule, exc.value, ("ramp",)) from None
         if not duration > 0:
-            raise _fail("must be > 0", duration, ("ramp",))
+            raise fail("must be > 0", duration, ("ramp",))
         return History("ramp", duration=duration)
     if isinstance(value, (list, tuple)):
         if not value:
-            raise _fail("a history table needs at least one [t, f] row", value)
-        problems = _Problems()
+            raise fail("a history table needs at least one [t, f] row", value)
+        problems = Problems()
         rows: list[tuple[float, float]] = []
         for i, row in enumerate(value):
             if not isinstance(row, (list, tuple)) or len(row) != 2:
@@ -501,19 +408,13 @@ def _history_from_deck(value, info) -> History:
             rows.append((t, f))
         problems.raise_any()
         return History("table", table=tuple(rows))
-    raise _fail(_HISTORY_RULE, value)
+    raise fail(_HISTORY_RULE, value)
 
 
 # --------------------------------------------------------------------------------------------
 # Models
 # --------------------------------------------------------------------------------------------
-class Spec(BaseModel):
-    """Base of every deck model: frozen, unknown keys refused."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-
-def _exactly_one(model: BaseModel, names: tuple[str, ...], problems: _Problems) -> str | None:
+def _exactly_one(model: BaseModel, names: tuple[str, ...], problems: Problems) -> str | None:
     given = [n for n in names if getattr(model, n) is not None]
     if len(given) == 1:
         return given[0]
@@ -542,7 +443,7 @@ class BoxSpec(Spec):
     @model_validator(mode="after")
     def _check(self):
         if not all(hi > lo for lo, hi in zip(self.min, self.max, strict=True)):
-            raise _fail("must be > min on every axis", list(self.max), ("max",))
+            raise fail("must be > min on every axis", list(self.max), ("max",))
         return self
 
 
@@ -555,7 +456,7 @@ class SelectionBoxSpec(Spec):
     @model_validator(mode="after")
     def _check(self):
         if not all(hi >= lo for lo, hi in zip(self.min, self.max, strict=True)):
-            raise _fail("must be >= min on every axis", list(self.max), ("max",))
+            raise fail("must be >= min on every axis", list(self.max), ("max",))
         return self
 
 
@@ -593,7 +494,7 @@ class RegionSpec(Spec):
 
     @model_validator(mode="after")
     def _check(self):
-        problems = _Problems()
+        problems = Problems()
         _exactly_one(self, _REGION_KINDS, problems)
         problems.raise_any()
         return self
@@ -623,7 +524,7 @@ class PlaneSpec(Spec):
 
     @model_validator(mode="after")
     def _check(self):
-        problems = _Problems()
+        problems = Problems()
         _exactly_one(self, ("x", "y", "z"), problems)
         problems.raise_any()
         return self
@@ -653,7 +554,7 @@ class SelectionSpec(Spec):
 
     @model_validator(mode="after")
     def _check(self):
-        problems = _Problems()
+        problems = Problems()
         kind = _exactly_one(self, _SELECTION_KINDS, problems)
         if self.tolerance is not None and kind is not None and kind != "plane":
             problems.add("tolerance", "only for a plane selection")
@@ -662,72 +563,67 @@ class SelectionSpec(Spec):
 
 
 # --- materials -------------------------------------------------------------------------------
-class DelaySpec(Spec):
-    """Damage delay (rate effect): ``a`` (-), characteristic time ``tau_c`` (s)."""
+def _tag_by(key: str):
+    """Discriminator of a tagged union: ``"@" + value[key]`` (None where there is none).
 
-    a: Positive = 1.0
-    tau_c: PositiveTime
-
-
-_MAZARS_KEYS = (
-    "tensile_strength",
-    "kappa0",
-    "At",
-    "Bt",
-    "Ac",
-    "Bc",
-    "beta",
-    "equivalent_strain",
-    "delay",
-    "critical_damage",
-)
-
-
-class MaterialSpec(Spec):
-    """A material: ``model`` selects the constitutive law (see the materials registry).
-
-    The Mazars keys are None for other models. For ``mazars``, ``kappa0`` is resolved at load to
-    ``tensile_strength / young`` when not given, and ``beta``, ``equivalent_strain``,
-    ``critical_damage`` to :data:`MAZARS_DEFAULTS`.
+    The tags carry "@" so that :mod:`arlequin.deck.load` can drop them from error paths; the
+    function's ``key`` attribute names the key (:func:`union_choices`).
     """
 
-    model: _choice("elastic", "neo_hookean", "mazars", "rigid")
-    density: PositiveDensity
-    young: PositivePressure | None = None
-    poisson: _quantity("dimensionless", gt=-1.0, lt=0.5) = 0.0
-    tensile_strength: PositivePressure | None = None
-    kappa0: Positive | None = None
-    At: NonNegative | None = None
-    Bt: NonNegative | None = None
-    Ac: NonNegative | None = None
-    Bc: NonNegative | None = None
-    beta: Positive | None = None
-    equivalent_strain: _choice("dynamic", "mazars") | None = None
-    delay: DelaySpec | None = None
-    critical_damage: _quantity("dimensionless", gt=0.0, le=1.0) | None = None
+    def tag(value):
+        if isinstance(value, dict):
+            name = value.get(key)
+            return "@" + name if isinstance(name, str) else None
+        if isinstance(value, BaseModel):
+            return "@" + getattr(value, key)
+        return None
 
-    @model_validator(mode="after")
-    def _check(self):
-        problems = _Problems()
-        if self.model in ("elastic", "neo_hookean", "mazars") and self.young is None:
-            problems.add("young", f"required key missing (for model {self.model})")
-        if self.model == "mazars":
-            if self.tensile_strength is None and self.kappa0 is None:
-                problems.add("tensile_strength", "required key missing (or give kappa0)")
-            for key in ("At", "Bt", "Ac", "Bc"):
-                if getattr(self, key) is None:
-                    problems.add(key, "required key missing (for model mazars)")
-        else:
-            for key in _MAZARS_KEYS:
-                if key in self.model_fields_set:
-                    problems.add(key, "only for model mazars")
-        problems.raise_any()
-        if self.model != "mazars":
-            return self
-        update = {k: v for k, v in MAZARS_DEFAULTS.items() if getattr(self, k) is None}
-        if self.kappa0 is None:
-            update["kappa0"] = self.tensile_strength / self.young
-        return self.model_copy(update=update) if update else self
+    tag.key = key
+    return tag
+
+
+def material_union(registry) -> Any:
+    """The discriminated union of the material specs of ``registry``, keyed by ``model``.
+
+    Parameters
+    ----------
+    registry : mapping of str -> module
+        Deck name -> material module, as :data:`arlequin.materials.MATERIALS`; each module's
+        ``Spec`` is a :class:`MaterialSpec` subclass with ``model: Literal["<name>"]``.
+    """
+    members = []
+    for name, module in registry.items():
+        spec = getattr(module, "Spec", None)
+        model_field = (
+            spec.model_fields.get("model")
+            if isinstance(spec, type) and issubclass(spec, MaterialSpec)
+            else None
+        )
+        if model_field is None or model_field.annotation != Literal[name]:
+            raise TypeError(
+                f"materials registry: {name!r} must name a module whose Spec subclasses "
+                f"MaterialSpec with model: Literal[{name!r}]"
+            )
+        members.append(Annotated[spec, Tag("@" + name)])
+    return Annotated[functools.reduce(operator.or_, members), Discriminator(_tag_by("model"))]
+
+
+@functools.cache
+def material_spec() -> Any:
+    """The union of every registered material (:data:`arlequin.materials.MATERIALS`).
+
+    Built on first use, not at import: the material modules import :mod:`arlequin.deck.types`,
+    whose package ``__init__`` imports this module (an import cycle otherwise).
+    """
+    from arlequin.materials import MATERIALS
+
+    return material_union(MATERIALS)
+
+
+@functools.cache
+def material_adapter() -> TypeAdapter:
+    """The validator of :func:`material_spec` (``MaterialSpec.model_validate`` uses it)."""
+    return TypeAdapter(material_spec())
 
 
 # --- parts -----------------------------------------------------------------------------------
@@ -752,7 +648,7 @@ class MeshSpec(Spec):
 
     @model_validator(mode="after")
     def _check(self):
-        problems = _Problems()
+        problems = Problems()
         kind = _exactly_one(self, ("box", "file"), problems)
         if kind == "box" and "scale" in self.model_fields_set:
             problems.add("scale", "only with file")
@@ -766,7 +662,7 @@ class FEPartSpec(Spec):
     kind: Literal["fe"]
     material: Name
     mesh: MeshSpec
-    element: _choice("hex8_reduced", "hex8_full") = "hex8_reduced"
+    element: choice("hex8_reduced", "hex8_full") = "hex8_reduced"
     hourglass: NonNegative = 0.05
 
 
@@ -787,8 +683,8 @@ class SPHPartSpec(Spec):
     spacing: PositiveLength
     # defaults and range: arlequin.sph.zone (DEFAULT_SMOOTHING, SMOOTHING_RANGE, DEFAULT_HOURGLASS);
     # h = spacing was the most accurate and the cheapest on the bar, corners stay invertible
-    smoothing: _quantity("dimensionless", ge=0.75, le=2.0) = 1.0
-    kernel: _choice("cubic_spline", "wendland_c2") = "cubic_spline"
+    smoothing: quantity("dimensionless", ge=0.75, le=2.0) = 1.0
+    kernel: choice("cubic_spline", "wendland_c2") = "cubic_spline"
     hourglass: NonNegative = 1.0
     viscosity: ViscositySpec = ViscositySpec()
 
@@ -799,14 +695,14 @@ class OgiveSpec(Spec):
     ``diameter * sqrt(crh - 1/4)``."""
 
     diameter: PositiveLength
-    crh: _quantity("dimensionless", ge=0.5)
+    crh: quantity("dimensionless", ge=0.5)
     length: PositiveLength
 
     @model_validator(mode="after")
     def _check(self):
         nose = self.diameter * math.sqrt(self.crh - 0.25)
         if self.length < nose * (1.0 - 1e-12):
-            raise _fail(f"must be >= the nose length {nose:.6g}", self.length, ("length",))
+            raise fail(f"must be >= the nose length {nose:.6g}", self.length, ("length",))
         return self
 
 
@@ -840,7 +736,7 @@ class ShapeSpec(Spec):
 
     @model_validator(mode="after")
     def _check(self):
-        problems = _Problems()
+        problems = Problems()
         _exactly_one(self, _SHAPE_KINDS, problems)
         problems.raise_any()
         return self
@@ -864,27 +760,18 @@ class RigidPartSpec(Spec):
 
     @model_validator(mode="after")
     def _check(self):
-        problems = _Problems()
+        problems = Problems()
         _exactly_one(self, ("tip", "centre"), problems)
         problems.raise_any()
         return self
 
 
-def _part_tag(value):
-    if isinstance(value, dict):
-        kind = value.get("kind")
-        return "@" + kind if isinstance(kind, str) else None
-    if isinstance(value, BaseModel):
-        return "@" + value.kind
-    return None
-
-
-#: One part; ``kind`` selects the class. Tags carry "@" so load can drop them from error paths.
+#: One part; ``kind`` selects the class.
 PartSpec = Annotated[
     Annotated[FEPartSpec, Tag("@fe")]
     | Annotated[SPHPartSpec, Tag("@sph")]
     | Annotated[RigidPartSpec, Tag("@rigid")],
-    Discriminator(_part_tag),
+    Discriminator(_tag_by("kind")),
 ]
 PART_KINDS = ("fe", "sph", "rigid")
 
@@ -902,25 +789,25 @@ class CouplingSpec(Spec):
 
     parts: PartPair
     overlap: RegionSpec | None = None
-    weights: dict[Name, _quantity("dimensionless", ge=0.0, le=1.0)] | None = None
-    gauss: _integer(2) | None = None
-    operator: _choice("h1", "l2") = "h1"
+    weights: dict[Name, quantity("dimensionless", ge=0.0, le=1.0)] | None = None
+    gauss: integer(2) | None = None
+    operator: choice("h1", "l2") = "h1"
     length: PositiveLength | None = None
 
     @model_validator(mode="after")
     def _check(self):
         if self.length is not None and self.operator != "h1":
-            raise _fail("only with operator: h1", self.length, ("length",))
+            raise fail("only with operator: h1", self.length, ("length",))
         if self.weights is not None:
             if set(self.weights) != set(self.parts):
-                raise _fail(
+                raise fail(
                     f"must give one weight for each coupled part ({', '.join(self.parts)})",
                     sorted(self.weights),
                     ("weights",),
                 )
             total = math.fsum(self.weights.values())
             if abs(total - 1.0) > WEIGHT_SUM_TOLERANCE:
-                raise _fail("must sum to 1", total, ("weights",))
+                raise fail("must sum to 1", total, ("weights",))
         return self
 
     def with_default_weights(self, part_kinds: dict[str, str]) -> CouplingSpec:
@@ -946,9 +833,9 @@ def _fix_axes(value):
     if value == "all":
         return ("x", "y", "z")
     if not isinstance(value, (list, tuple)) or not value:
-        raise _fail('must be a non-empty list of axes from x, y, z (or "all")', value)
+        raise fail('must be a non-empty list of axes from x, y, z (or "all")', value)
     if all(isinstance(v, str) for v in value) and len(set(value)) != len(value):
-        raise _fail("must not list an axis twice", value)
+        raise fail("must not list an axis twice", value)
     return value
 
 
@@ -984,7 +871,7 @@ class ConstraintSpec(Spec):
 
     @model_validator(mode="after")
     def _check(self):
-        problems = _Problems()
+        problems = Problems()
         kind = _exactly_one(self, _CONSTRAINT_KINDS, problems)
         if kind is not None and kind != "velocity" and "history" in self.model_fields_set:
             problems.add("history", "only for a velocity constraint")
@@ -1015,7 +902,7 @@ class LoadSpec(Spec):
 
     @model_validator(mode="after")
     def _check(self):
-        problems = _Problems()
+        problems = Problems()
         kind = _exactly_one(self, ("force", "gravity"), problems)
         if kind == "force" and self.where is None:
             problems.add("where", "required key missing (for a force)")
@@ -1031,9 +918,9 @@ def _stiffness(value):
     try:
         x = to_si(value, "dimensionless")
     except UnitError:
-        raise _fail('must be "auto" or a number > 0', value) from None
+        raise fail('must be "auto" or a number > 0', value) from None
     if not x > 0:
-        raise _fail('must be "auto" or a number > 0', x)
+        raise fail('must be "auto" or a number > 0', x)
     return x
 
 
@@ -1041,7 +928,7 @@ class ContactSpec(Spec):
     """Penalty contact between two parts; ``stiffness`` "auto" lets the model choose."""
 
     parts: PartPair
-    method: _choice("penalty") = "penalty"
+    method: choice("penalty") = "penalty"
     friction: NonNegative = 0.0
     stiffness: Annotated[float | Literal["auto"], PlainValidator(_stiffness)] = "auto"
 
@@ -1057,20 +944,20 @@ class TimeSpec(Spec):
     end: PositiveTime
     safety: Positive = 0.9
     dt: PositiveTime | None = None
-    max_steps: _integer(1) | None = None
-    subcycling: _flag() = False
+    max_steps: integer(1) | None = None
+    subcycling: flag() = False
 
 
 # --- output ------------------------------------------------------------------------------------
 _FIELD_VARIABLES = ("displacement", "velocity", "acceleration", "stress", "damage")
-FieldVariable = _choice(*_FIELD_VARIABLES)
+FieldVariable = choice(*_FIELD_VARIABLES)
 
 
 def _unique_list(value):
     if not isinstance(value, (list, tuple)) or not value:
-        raise _fail("must be a non-empty list (use fields: null for no field output)", value)
+        raise fail("must be a non-empty list (use fields: null for no field output)", value)
     if all(isinstance(v, str) for v in value) and len(set(value)) != len(value):
-        raise _fail("must not list a variable twice", value)
+        raise fail("must not list a variable twice", value)
     return value
 
 
@@ -1104,15 +991,15 @@ class ProbeSpec(Spec):
     name: ProbeName
     point: Point | None = None
     where: SelectionSpec | None = None
-    reduce: _choice("mean", "sum", "max", "min") | None = None
-    quantity: _choice(*_QUANTITIES)
-    component: _choice("x", "y", "z", "magnitude")
+    reduce: choice("mean", "sum", "max", "min") | None = None
+    quantity: choice(*_QUANTITIES)
+    component: choice("x", "y", "z", "magnitude")
     part: Name | None = None
     every: PositiveTime | None = None
 
     @model_validator(mode="after")
     def _check(self):
-        problems = _Problems()
+        problems = Problems()
         kind = _exactly_one(self, ("point", "where"), problems)
         if kind == "point" and self.reduce is not None:
             problems.add("reduce", "only with where")
@@ -1128,7 +1015,7 @@ class ExtremumSpec(Spec):
     """The first ``count`` extrema of probe ``probe`` (written to extrema.csv)."""
 
     probe: Name
-    count: _integer(1)
+    count: integer(1)
 
 
 class EnergySpec(Spec):
@@ -1143,7 +1030,7 @@ class CraterSpec(Spec):
     target: Name
     face: SelectionSpec
     projectile: Name
-    damage_threshold: _quantity("dimensionless", gt=0.0, le=1.0) = 0.9
+    damage_threshold: quantity("dimensionless", gt=0.0, le=1.0) = 0.9
 
 
 class OutputSpec(Spec):
@@ -1201,6 +1088,7 @@ class Deck:
     ----------
     title : str
     materials : dict of name -> MaterialSpec
+        Each the ``Spec`` of its model's module (``elastic.Spec``, ``mazars.Spec``, ...).
     parts : dict of name -> FEPartSpec | SPHPartSpec | RigidPartSpec
     couplings : tuple of CouplingSpec (weights resolved)
     initial : tuple of InitialSpec
@@ -1340,3 +1228,18 @@ def allowed_keys(root, loc: tuple) -> tuple[str, ...] | None:
     if isinstance(tp, type) and issubclass(tp, BaseModel):
         return tuple(tp.model_fields)
     return None
+
+
+def union_choices(root) -> tuple[str, tuple[str, ...]] | None:
+    """``(key, values)`` of a tagged union type (``("kind", PART_KINDS)`` for :data:`PartSpec`,
+    ``("model", registry names)`` for :func:`material_spec`), None for any other type."""
+    if typing.get_origin(root) is not Annotated:
+        return None
+    inner, *meta = typing.get_args(root)
+    by = next((m.discriminator for m in meta if isinstance(m, Discriminator)), None)
+    if getattr(by, "key", None) is None:
+        return None
+    tags = []
+    for member in typing.get_args(inner):
+        tags += [m.tag[1:] for m in typing.get_args(member)[1:] if isinstance(m, Tag)]
+    return by.key, tuple(tags)

@@ -45,10 +45,7 @@ so that it scales like the element's own stiffness: the P-wave modulus times V (
 length (1.5 h for a cube of side h, where b . b = 3 / (2 h^2)). The pure-bending stiffness of
 one Gauss-integrated cube in the same mode amplitude is 4/3 (lambda + 2 mu) h, so the default
 c_hg = 0.05 adds about 6 % of a real element's stiffness to the hourglass modes, and nothing to
-the others. Measured effect on a clamped 36 x 5 x 5 mm beam under a tip load (static, linear):
-the tip deflection falls by 0.23 % (nu = 0) / 0.32 % (nu = 0.22) with 5 x 5 elements in the
-section, 1.2 % with 3 x 3 and 2.3 % with 2 x 2, against c_hg -> 0 (the one-point element is
-itself too flexible in bending on coarse sections: +3.7 % against Timoshenko with 5 x 5).
+the others (its measured effect on a bent beam: benchmarks/fe_hourglass.md).
 
 Limitations: the hourglass control works on reference-configuration displacements, so it is
 not frame-indifferent when an element already carries hourglass deformation and then rotates

@@ -1,11 +1,12 @@
 """The FE zone: hexahedral mesh, reference data, material state and per-step buffers as arrays.
 
-:class:`FEZone` is a struct of arrays; the per-step path (:meth:`FEZone.internal_forces`) runs
-three numba passes and the material's stress kernel (see :mod:`arlequin.fe.kernels`), allocating
-nothing. Element weights alpha_e implement the Arlequin partition of energy (METHOD.md section 2):
-they multiply the element's internal force, stored energy, hourglass stiffness and mass; an
-element is in the overlap V_g or not as its centroid (:meth:`FEZone.element_centroids`) is,
-which the caller decides.
+:class:`FEZone` is a struct of arrays and implements the zone interface
+:class:`arlequin.model.zone.ZonePhysics`; the per-step path (:meth:`FEZone.internal_forces`)
+runs three numba passes and the material's stress kernel (see :mod:`arlequin.fe.kernels`),
+allocating nothing. Element weights alpha_e implement the Arlequin partition of energy
+(METHOD.md section 2): they multiply the element's internal force, stored energy, hourglass
+stiffness and mass; an element is in the overlap V_g or not as its centroid
+(:meth:`FEZone.element_centroids`) is, which the caller decides.
 """
 
 from __future__ import annotations
@@ -52,6 +53,9 @@ class FEZone:
     detF : (ne,) float64              min det F over each element's points, last call.
     fe : (ne, 8, 3) float64, N        element nodal forces of the last call.
     """
+
+    #: what one point of the zone is called in messages (zone interface)
+    point_name = "node"
 
     X: np.ndarray
     conn: np.ndarray
@@ -215,11 +219,12 @@ class FEZone:
         return self._centroids.copy()
 
     # ------------------------------------------------------------------------------------------
-    def internal_forces(self, u: np.ndarray, dt: float, f_int: np.ndarray) -> None:
+    def internal_forces(self, u: np.ndarray, v: np.ndarray | None, dt: float, f_int: np.ndarray) -> None:
         """Resisting nodal forces f_int (N), (nn, 3), for displacements u (m), (nn, 3).
 
         f_int = sum_e alpha_e int P grad N dV0 (+ hourglass forces for hex8_reduced), so the
         free acceleration is (F_ext - f_int) / m. Updates F, P, psi, state, Q, detF, fe.
+        ``v`` (velocities, m/s) is not used (no FE force depends on it; None is accepted);
         ``dt`` (s) is passed to the material (rate-dependent models). The hourglass part is
         not kept separately (it would cost a second gather); its energy is
         :meth:`hourglass_energy` and :meth:`hourglass_forces` recomputes it on demand.
@@ -278,16 +283,14 @@ class FEZone:
             return 0.0
         return float(K.hourglass_energy(self.hg_kappa, self.Q))
 
-    def stable_dt(self) -> float:
+    def stable_dt(self, u: np.ndarray | None = None, v: np.ndarray | None = None) -> float:
         """min_e L_e / c_d (s), L_e = V_e / A_max on the reference mesh, c_d = sqrt((lam+2mu)/rho).
 
-        The element weight does not enter (alpha scales stiffness and mass alike). With nu = 0
-        this is exactly the critical step 2 / omega_max of a mesh of cubes (tested). With
-        nu > 0 the 3D modes of a cube mesh are a little faster; the measured critical step
-        (eigenvalues of M^-1 K, 6 x 4 x 4 cubes) is 0.990 / 0.985 (nu = 0.22), 0.973 / 0.960
-        (nu = 0.3) and 0.886 / 0.865 (nu = 0.45) of this value for hex8_reduced / hex8_full,
-        and c_hg = 0.05 changes it by < 0.1 %. The caller's safety factor must cover that, and
-        large compressions (L_e is not updated).
+        The reference value: u and v do not enter. The element weight does not either (alpha
+        scales stiffness and mass alike). With nu = 0 this is exactly the critical step
+        2 / omega_max of a mesh of cubes (tested); with nu > 0 the 3D modes of a cube mesh are
+        faster, the more so as nu nears 1/2 (benchmarks/fe_hourglass.md), which the caller's
+        safety factor must cover, as well as large compressions (L_e is not updated).
         """
         return float(self.char_length.min() / self.material.dilatational_wave_speed)
 
@@ -316,3 +319,39 @@ class FEZone:
         """(min det F, element index) over all points at the last internal_forces call."""
         e = int(np.argmin(self.detF))
         return float(self.detF[e]), e
+
+    # ------------------------------------------------------------------ zone interface
+    def kick_external(self, f_ext: np.ndarray) -> None:
+        """The kick uses the external forces as they are (zone interface)."""
+
+    def viscous_forces(self) -> None:
+        """No dissipative force: the FE zone has no artificial viscosity (zone interface)."""
+        return None
+
+    def health(self) -> str | None:
+        """"element e inverted (det F = ..)" when some point has det F <= 0 at the last
+        internal_forces call, else None (zone interface; the caller names the part)."""
+        det, e = self.min_det_F()
+        return inverted_message(e, det) if det <= 0.0 else None
+
+    def field_mesh(self) -> tuple[str, np.ndarray]:
+        """("hexahedron", conn (ne, 8) int32): the fields are per element (zone interface)."""
+        return "hexahedron", self.conn
+
+    def field(self, name: str) -> tuple[str, np.ndarray] | None:
+        """("cell", (ne, 6) Cauchy stress, Pa) for "stress", ("cell", (ne,) zeros) for "damage"
+        (no FE material has damage), else None (zone interface)."""
+        if name == "stress":
+            return "cell", self.element_stress()
+        if name == "damage":
+            return "cell", np.zeros(self.n_elements)
+        return None
+
+    def sizes(self) -> dict[str, int]:
+        """{"nodes": nn, "elements": ne} (zone interface)."""
+        return {"nodes": self.n_nodes, "elements": self.n_elements}
+
+
+def inverted_message(element: int, det: float) -> str:
+    """The :meth:`FEZone.health` message of an inverted element (index 0-based)."""
+    return f"element {element} inverted (det F = {det:.3g})"

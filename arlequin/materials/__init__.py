@@ -1,21 +1,27 @@
-"""Material registry: the deck's ``model:`` name -> a builder returning a :class:`Material`.
+"""Material registry: the deck's ``model:`` name -> its module.
 
-Adding a material is one module with a ``build(spec) -> Material`` and one line here.
+Each module defines ``Spec``, its deck keys (a :class:`arlequin.deck.types.MaterialSpec`
+subclass with ``model: Literal["<name>"]``), and ``build(spec) -> Material``. The deck schema
+builds the discriminated union of the materials from this mapping
+(:func:`arlequin.deck.schema.material_spec`), so adding a material is one module and one line
+here.
 """
 
-from arlequin.materials import elastic, mazars, neo_hookean
+from arlequin.materials import elastic, mazars, neo_hookean, rigid
 from arlequin.materials.base import Material
 
-REGISTRY = {
-    "elastic": elastic.build,
-    "neo_hookean": neo_hookean.build,
-    "mazars": mazars.build,
+MATERIALS = {
+    "elastic": elastic,
+    "neo_hookean": neo_hookean,
+    "mazars": mazars,
+    "rigid": rigid,
 }
 
 
 def build_material(spec) -> Material:
-    """Instantiate the material described by a validated deck material spec."""
-    return REGISTRY[spec.model](spec)
+    """Instantiate the material described by a validated deck material spec (``spec.model``
+    names its module; any object with the module's attributes does)."""
+    return MATERIALS[spec.model].build(spec)
 
 
-__all__ = ["REGISTRY", "Material", "build_material"]
+__all__ = ["MATERIALS", "Material", "build_material"]

@@ -13,6 +13,11 @@ gradients to first Piola-Kirchhoff stresses at a batch of material points:
     psi    (nq,)      float64   stored (recoverable) energy density per reference volume (J/m^3)
 
 Kernels run in parallel over points, allocate nothing and never raise.
+
+A material module (one per deck ``model:``, listed in :data:`arlequin.materials.MATERIALS`)
+defines ``Spec``, its deck keys (a frozen :class:`arlequin.deck.types.MaterialSpec` subclass with
+``model: Literal["<name>"]``, e.g. :class:`IsotropicSpec` plus keys), and ``build(spec) ->
+Material``. ``build`` reads the spec by attribute only, so any object with those attributes does.
 """
 
 from __future__ import annotations
@@ -21,6 +26,17 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+
+from arlequin.deck.types import MaterialSpec, PositivePressure, quantity
+
+
+class IsotropicSpec(MaterialSpec):
+    """Deck keys of an isotropic solid: ``density`` (kg/m^3), ``young`` E (Pa, > 0) and
+    ``poisson`` nu (in (-1, 0.5), default 0). A material's ``Spec`` subclasses it and adds
+    ``model: Literal["<name>"]`` and its own keys."""
+
+    young: PositivePressure
+    poisson: quantity("dimensionless", gt=-1.0, lt=0.5) = 0.0
 
 
 @dataclass(frozen=True)
@@ -46,6 +62,9 @@ class Material:
     dissipation_index : int
         Column of ``state`` that holds the energy dissipated per reference volume (J/m^3), or -1
         if the model dissipates nothing: the energy balance adds sum_points w V state[:, k].
+    state_names : tuple of str
+        Name of each column of ``state`` (``n_state`` of them; the column headers of
+        ``arlequin point``), or empty for a history-free model.
     """
 
     model: str
@@ -57,6 +76,13 @@ class Material:
     stress: Callable
     damage_index: int = -1
     dissipation_index: int = -1
+    state_names: tuple[str, ...] = ()
+
+    def __post_init__(self):
+        if len(self.state_names) != self.n_state:
+            raise ValueError(
+                f"{self.model}: {len(self.state_names)} state_names for {self.n_state} state columns"
+            )
 
     @property
     def lame(self) -> tuple[float, float]:

@@ -9,9 +9,11 @@ Linear isotropic elasticity in the small-strain limit, objective under finite ro
 
 from __future__ import annotations
 
+from typing import Literal
+
 from numba import njit, prange
 
-from arlequin.materials.base import Material, isotropic_hyperelastic
+from arlequin.materials.base import IsotropicSpec, Material, isotropic_hyperelastic
 
 
 @njit(cache=True, inline="always")
@@ -55,6 +57,12 @@ def elastic_stress(F, params, state, dt, P, psi):
     mu = params[1]
     for q in prange(F.shape[0]):
         psi[q] = svk_point(F[q], lam, mu, 1.0, P[q])
+
+
+class Spec(IsotropicSpec):
+    """Deck keys of model elastic: ``density``, ``young``, ``poisson`` (:class:`IsotropicSpec`)."""
+
+    model: Literal["elastic"]
 
 
 def build(spec) -> Material:

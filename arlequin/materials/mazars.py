@@ -70,16 +70,31 @@ The kernel integrates the history once per call: call it once per time step.
 from __future__ import annotations
 
 import math
+from typing import Literal
 
 import numpy as np
 from numba import njit, prange
+from pydantic import ValidationError, model_validator
 
-from arlequin.materials.base import Material
-from arlequin.materials.elastic import green_lagrange, svk_point
+from arlequin.deck.types import (
+    NonNegative,
+    Positive,
+    PositivePressure,
+    PositiveTime,
+    choice,
+    fail,
+    quantity,
+    with_error,
+)
+from arlequin.deck.types import Spec as _DeckSpec
+from arlequin.materials.base import IsotropicSpec, Material
+from arlequin.materials.elastic import green_lagrange
 
 #: Columns of the history array.
 KAPPA, DAMAGE, STATIC_DAMAGE, DISSIPATION, PSI_ELASTIC = 0, 1, 2, 3, 4
 N_STATE = 5
+#: Their names (Material.state_names, the columns of ``arlequin point``).
+STATE_NAMES = ("kappa", "D", "D_nc", "dissipation", "psi_e")
 #: Layout of the packed parameter array (see :func:`pack_params`).
 PARAM_NAMES = (
     "lambda", "mu", "young", "poisson", "kappa0", "At", "Bt", "Ac", "Bc", "beta",
@@ -88,58 +103,117 @@ PARAM_NAMES = (
 EQUIVALENT_STRAINS = ("mazars", "dynamic")
 
 _SQRT2 = math.sqrt(2.0)
-_JACOBI_SWEEPS = 16
-
-
-@njit(cache=True, inline="always")
-def _jacobi_rotation(app, aqq, apq, arp, arq):
-    """One Jacobi rotation zeroing a_pq of a symmetric 3x3 (Numerical Recipes, 3rd ed., 11.1)."""
-    theta = (aqq - app) / (2.0 * apq)
-    if abs(theta) > 1e150:  # theta^2 would overflow; t -> 1/(2 theta)
-        t = 0.5 / theta
-    else:
-        t = 1.0 / (abs(theta) + math.sqrt(theta * theta + 1.0))
-        if theta < 0.0:
-            t = -t
-    c = 1.0 / math.sqrt(t * t + 1.0)
-    s = t * c
-    return app - t * apq, aqq + t * apq, c * arp - s * arq, s * arp + c * arq
+_3SQRT6 = 3.0 * math.sqrt(6.0)
+_SQRT2_3 = math.sqrt(2.0 / 3.0)
+#: cos(acos(c)/3) on [0, 1], Chebyshev interpolant of degree 5 (max error 6.6e-7), c^0 first
+_COS_THIRD = (
+    0.8660260610588322, 0.16661885651505143, -0.04752501393250109,
+    0.021899627345236372, -0.008966451200187464, 0.0019473016104048686,
+)  # fmt: skip
 
 
 @njit(cache=True, inline="always")
 def sym3_eigenvalues(a00, a11, a22, a01, a02, a12):
     """Eigenvalues (unordered) of the symmetric 3x3 matrix [[a00 a01 a02] [. a11 a12] [. . a22]].
 
-    Cyclic Jacobi on scalars (no allocation): stops when the off-diagonal is below 1e-17 of the
-    diagonal (relative, in norm) or after 16 sweeps (3-4 are typical). Accurate for repeated
-    eigenvalues, where closed (trigonometric) forms lose digits.
+    Closed form, exact up to round-off, no iteration count and no trigonometric call. On the
+    deviator S = A - q I, q = tr(A)/3, with J2 = S:S/2 and J3 = det S, the eigenvalues are
+    q + r cos(theta + 2 pi k/3), r = 2 sqrt(J2/3), cos 3 theta = c = 3 sqrt(3) J3 / (2 J2^(3/2)),
+    theta in [0, pi/3] (Smith 1961, Comm. ACM 4, 168). Two of them can be nearly equal, never
+    the third ("isolated"): for c >= 0 it is the largest, t = cos theta, the root in
+    [cos(pi/6), 1] of 4 t^3 - 3 t = c, where the slope 12 t^2 - 3 >= 6 makes it well
+    conditioned; for c < 0, minus that of |c| (S -> -S). t comes from a degree-5 polynomial in
+    |c| and one Halley step (error < 1 ulp). The pair is then q - l/2 +- h, l = +-r t, with the
+    half-gap h = sqrt(Delta) / (2 |f'(l)|) = sqrt(Delta) / (2 J2 (4 t^2 - 1)), f the deviator's
+    characteristic polynomial and Delta = prod_(i<j) (l_i - l_j)^2 its discriminant. The
+    trigonometric acos(c) loses half the digits of a nearly double eigenvalue; here Delta is a
+    sum of squares of the entries (Harari & Albocher 2023, IJNME 124, 1089-1110): Delta is the
+    Gram determinant of (I, S, T), T = dev(S^2), I is orthogonal to both, so
+    Delta = 3 (|S|^2 |T|^2 - (S:T)^2) = 3 sum_(a<b) (s_a t_b - s_b t_a)^2 (Lagrange's identity in
+    orthonormal coordinates of the deviatoric space), and the gap is accurate to round-off.
+
+    Backward stable (a few ulps of max |A_ij|) for 1e-50 < |S| < 1e50 (Delta ~ |S|^6 must not
+    under- or overflow; strains are far inside); below, the error is at most |S|. A diagonal A
+    is returned as is, S = 0 as q (no division by zero: the kernels never raise).
     """
-    for _ in range(_JACOBI_SWEEPS):
-        off = a01 * a01 + a02 * a02 + a12 * a12
-        if off == 0.0 or off <= 1e-34 * (a00 * a00 + a11 * a11 + a22 * a22):
-            break
-        if a01 != 0.0:  # pair (0, 1), third index 2
-            a00, a11, a02, a12 = _jacobi_rotation(a00, a11, a01, a02, a12)
-            a01 = 0.0
-        if a02 != 0.0:  # pair (0, 2), third index 1
-            a00, a22, a01, a12 = _jacobi_rotation(a00, a22, a02, a01, a12)
-            a02 = 0.0
-        if a12 != 0.0:  # pair (1, 2), third index 0
-            a11, a22, a01, a02 = _jacobi_rotation(a11, a22, a12, a01, a02)
-            a12 = 0.0
-    return a00, a11, a22
+    if a01 == 0.0 and a02 == 0.0 and a12 == 0.0:
+        return a00, a11, a22
+    q = (a00 + a11 + a22) / 3.0
+    s00 = a00 - q
+    s11 = a11 - q
+    s22 = a22 - q
+    o01 = a01 * a01
+    o02 = a02 * a02
+    o12 = a12 * a12
+    ss = s00 * s00 + s11 * s11 + s22 * s22 + 2.0 * (o01 + o02 + o12)  # S:S = 2 J2
+    # T = S^2 - (S:S/3) I
+    m = ss / 3.0
+    t00 = s00 * s00 + o01 + o02 - m
+    t11 = o01 + s11 * s11 + o12 - m
+    t22 = o02 + o12 + s22 * s22 - m
+    t01 = a01 * (s00 + s11) + a02 * a12
+    t02 = a02 * (s00 + s22) + a01 * a12
+    t12 = a12 * (s11 + s22) + a01 * a02
+    # orthonormal coordinates of the deviatoric diagonal, x = (d0 - d1)/sqrt(2) and
+    # y = -sqrt(3/2) d2, and sqrt(2) x off-diagonals: their factors are in the weights below
+    sx = s00 - s11
+    tx = t00 - t11
+    c_xy = sx * t22 - s22 * tx
+    c_x01 = sx * t01 - a01 * tx
+    c_x02 = sx * t02 - a02 * tx
+    c_x12 = sx * t12 - a12 * tx
+    c_y01 = s22 * t01 - a01 * t22
+    c_y02 = s22 * t02 - a02 * t22
+    c_y12 = s22 * t12 - a12 * t22
+    c_0102 = a01 * t02 - a02 * t01
+    c_0112 = a01 * t12 - a12 * t01
+    c_0212 = a02 * t12 - a12 * t02
+    delta = 3.0 * (
+        0.75 * c_xy * c_xy
+        + (c_x01 * c_x01 + c_x02 * c_x02 + c_x12 * c_x12)
+        + 3.0 * (c_y01 * c_y01 + c_y02 * c_y02 + c_y12 * c_y12)
+        + 4.0 * (c_0102 * c_0102 + c_0112 * c_0112 + c_0212 * c_0212)
+    )
+    j3 = s00 * (s11 * s22 - o12) - a01 * (a01 * s22 - a12 * a02) + a02 * (a01 * a12 - s11 * a02)
+    sq = math.sqrt(ss)
+    ss_sq = ss * sq
+    if not ss_sq > 0.0:  # S = 0, or |S| < 1e-100 (underflow): eigenvalues q, error <= |S|
+        return q, q, q
+    c = _3SQRT6 * j3 / ss_sq  # 3 sqrt(3) J3 / (2 J2^(3/2))
+    sign = 1.0
+    if c < 0.0:
+        sign = -1.0
+        c = -c
+    k = _COS_THIRD
+    t = k[0] + c * (k[1] + c * (k[2] + c * (k[3] + c * (k[4] + c * k[5]))))
+    t2 = t * t
+    f = (4.0 * t2 - 3.0) * t - c
+    fp = 12.0 * t2 - 3.0
+    t -= 2.0 * f * fp / (2.0 * fp * fp - 24.0 * t * f)  # Halley: error e -> O(e^3)
+    iso = sign * _SQRT2_3 * sq * t  # r t, r = 2 sqrt(J2/3) = sqrt(2 S:S / 3)
+    h = math.sqrt(delta) / (ss * (4.0 * t * t - 1.0))
+    mid = q - 0.5 * iso
+    return q + iso, mid + h, mid - h
 
 
 @njit(cache=True, inline="always")
 def equivalent_strain(e0, e1, e2, nu, dynamic):
     """eps~ of the principal strains: Mazars' (dynamic False) or the paper's (dynamic True)."""
+    # unrolled (a loop over the tuple costs about 10 % of the kernel)
     pos = 0.0
     neg = 0.0
-    for e in (e0, e1, e2):
-        if e > 0.0:
-            pos += e * e
-        else:
-            neg += e * e
+    if e0 > 0.0:
+        pos += e0 * e0
+    else:
+        neg += e0 * e0
+    if e1 > 0.0:
+        pos += e1 * e1
+    else:
+        neg += e1 * e1
+    if e2 > 0.0:
+        pos += e2 * e2
+    else:
+        neg += e2 * e2
     if dynamic:
         return math.sqrt(pos) + _SQRT2 * nu * math.sqrt(neg)
     return math.sqrt(pos)
@@ -153,15 +227,21 @@ def tension_share(e0, e1, e2, lam, mu, young, nu):
     s1 = max(lam * tr + 2.0 * mu * e1, 0.0)
     s2 = max(lam * tr + 2.0 * mu * e2, 0.0)
     ssum = s0 + s1 + s2
+    # sum_i H_i eps^t_i eps_i with eps^t_i = ((1 + nu) s_i - nu ssum) / E, the 1/E taken out
     num = 0.0
     den = 0.0
-    for e, s in ((e0, s0), (e1, s1), (e2, s2)):
-        if e > 0.0:
-            num += ((1.0 + nu) * s - nu * ssum) / young * e
-            den += e * e
+    if e0 > 0.0:
+        num += ((1.0 + nu) * s0 - nu * ssum) * e0
+        den += e0 * e0
+    if e1 > 0.0:
+        num += ((1.0 + nu) * s1 - nu * ssum) * e1
+        den += e1 * e1
+    if e2 > 0.0:
+        num += ((1.0 + nu) * s2 - nu * ssum) * e2
+        den += e2 * e2
     if not den > 0.0:
         return 0.0
-    return min(max(num / den, 0.0), 1.0)
+    return min(max(num / (young * den), 0.0), 1.0)
 
 
 @njit(cache=True, inline="always")
@@ -194,14 +274,17 @@ def mazars_point(F, params, st, dt, P):
     kappa = max(st[0], kappa0, equivalent_strain(e0, e1, e2, nu, params[10] > 0.5))
     alpha_t = tension_share(e0, e1, e2, lam, mu, young, nu)
     alpha_c = 1.0 - alpha_t
-    d_t = branch_damage(kappa, kappa0, params[5], params[6])
-    d_c = branch_damage(kappa, kappa0, params[7], params[8])
+    # below the threshold both branches are 0; else each branch and power only where its share
+    # is not 0 (and 1^beta = 1 exactly): the same values with fewer exp and pow calls
     d_nc = 0.0
-    if alpha_t > 0.0:
-        d_nc += alpha_t**beta * d_t
-    if alpha_c > 0.0:
-        d_nc += alpha_c**beta * d_c
-    d_nc = min(max(d_nc, 0.0), 1.0)
+    if kappa > kappa0:
+        if alpha_t > 0.0:
+            w = 1.0 if alpha_t == 1.0 else alpha_t**beta
+            d_nc += w * branch_damage(kappa, kappa0, params[5], params[6])
+        if alpha_c > 0.0:
+            w = 1.0 if alpha_c == 1.0 else alpha_c**beta
+            d_nc += w * branch_damage(kappa, kappa0, params[7], params[8])
+        d_nc = min(max(d_nc, 0.0), 1.0)
 
     d_old = st[1]
     if d_old >= d_crit:
@@ -222,7 +305,22 @@ def mazars_point(F, params, st, dt, P):
     st[2] = d_nc
     st[3] += 0.5 * (st[4] + psi_e) * (d - d_old)
     st[4] = psi_e
-    return svk_point(F, lam, mu, 1.0 - d, P)
+    # elastic.svk_point(F, lam, mu, 1 - d, P) on the strain already at hand (same arithmetic)
+    scale = 1.0 - d
+    S00 = scale * (lam * tr + 2.0 * mu * E00)
+    S11 = scale * (lam * tr + 2.0 * mu * E11)
+    S22 = scale * (lam * tr + 2.0 * mu * E22)
+    S01 = scale * 2.0 * mu * E01
+    S02 = scale * 2.0 * mu * E02
+    S12 = scale * 2.0 * mu * E12
+    for i in range(3):
+        Fi0 = F[i, 0]
+        Fi1 = F[i, 1]
+        Fi2 = F[i, 2]
+        P[i, 0] = Fi0 * S00 + Fi1 * S01 + Fi2 * S02
+        P[i, 1] = Fi0 * S01 + Fi1 * S11 + Fi2 * S12
+        P[i, 2] = Fi0 * S02 + Fi1 * S12 + Fi2 * S22
+    return scale * psi_e
 
 
 @njit(cache=True, parallel=True)
@@ -274,8 +372,57 @@ def pack_params(
     )
 
 
+# --- deck keys -------------------------------------------------------------------------------
+class DelaySpec(_DeckSpec):
+    """Damage delay (rate effect): ``a`` (-), characteristic time ``tau_c`` (s)."""
+
+    a: Positive = 1.0
+    tau_c: PositiveTime
+
+
+class Spec(IsotropicSpec):
+    """Deck keys of model mazars: ``density young poisson`` (:class:`IsotropicSpec`) and the
+    damage law's (module docstring).
+
+    ``kappa0`` is resolved at load to ``tensile_strength / young`` when not given (one of the two
+    is required); no ``delay``: rate-independent damage.
+    """
+
+    model: Literal["mazars"]
+    tensile_strength: PositivePressure | None = None
+    kappa0: Positive | None = None
+    At: NonNegative
+    Bt: NonNegative
+    Ac: NonNegative
+    Bc: NonNegative
+    beta: Positive = 1.06
+    equivalent_strain: choice("dynamic", "mazars") = "dynamic"
+    delay: DelaySpec | None = None
+    critical_damage: quantity("dimensionless", gt=0.0, le=1.0) = 0.99
+
+    @model_validator(mode="wrap")
+    @classmethod
+    def _resolve_kappa0(cls, data, handler):
+        # the rule is read on the raw keys too, so that it is reported with the other problems
+        neither = isinstance(data, dict) and all(
+            data.get(k) is None for k in ("tensile_strength", "kappa0")
+        )
+        missing = fail("required key missing (or give kappa0)", sub=("tensile_strength",))
+        try:
+            spec = handler(data)
+        except ValidationError as exc:
+            if neither:
+                raise with_error(exc, missing, data, cls.__name__) from None
+            raise
+        if neither:
+            raise missing
+        if spec.kappa0 is None:
+            return spec.model_copy(update={"kappa0": spec.tensile_strength / spec.young})
+        return spec
+
+
 def build(spec) -> Material:
-    """Mazars material from a validated deck material spec (arlequin.deck.schema.MaterialSpec).
+    """Mazars material from a validated deck material spec (:class:`Spec`).
 
     Reads ``density young poisson kappa0 (or tensile_strength) At Bt Ac Bc beta
     equivalent_strain delay {a, tau_c} critical_damage``; no ``delay``: rate-independent damage.
@@ -307,4 +454,5 @@ def build(spec) -> Material:
         stress=mazars_stress,
         damage_index=DAMAGE,
         dissipation_index=DISSIPATION,
+        state_names=STATE_NAMES,
     )

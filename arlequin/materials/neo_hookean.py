@@ -16,10 +16,11 @@ Nonlinear Finite Elements, 2nd ed., section 5.4.3.)
 from __future__ import annotations
 
 import math
+from typing import Literal
 
 from numba import njit, prange
 
-from arlequin.materials.base import Material, isotropic_hyperelastic
+from arlequin.materials.base import IsotropicSpec, Material, isotropic_hyperelastic
 
 
 @njit(cache=True, inline="always")
@@ -71,6 +72,12 @@ def neo_hookean_stress(F, params, state, dt, P, psi):
     mu = params[1]
     for q in prange(F.shape[0]):
         psi[q] = neo_hookean_point(F[q], lam, mu, P[q])
+
+
+class Spec(IsotropicSpec):
+    """Deck keys of model neo_hookean: ``density``, ``young``, ``poisson`` (:class:`IsotropicSpec`)."""
+
+    model: Literal["neo_hookean"]
 
 
 def build(spec) -> Material:

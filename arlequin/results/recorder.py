@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from arlequin.results.fields import Block
+
 ENERGY_COLUMNS = [
     "time", "kinetic", "internal", "external_work", "coupling_work", "hourglass", "contact",
     "viscous", "damage", "total", "momentum_x", "momentum_y", "momentum_z", "constraint_residual",
@@ -44,13 +46,25 @@ def zone_fields(zone, variables, dt: float) -> dict:
             out[var] = zone.v + 0.5 * dt * zone.a
         elif var == "acceleration":
             out[var] = zone.a
-        elif var == "stress":
-            out[var] = zone.physics.element_stress() if zone.kind == "fe" else zone.physics.particle_stress()
-        elif var == "damage":
-            d = getattr(zone.physics, "damage", None)
-            n = zone.physics.n_elements if zone.kind == "fe" else zone.n
-            out[var] = d() if d is not None else np.zeros(n)
+        else:  # a material field of the zone (stress, damage)
+            out[var] = zone.physics.field(var)[1]
     return out
+
+
+def field_blocks(model, variables) -> list[Block]:
+    """One field block per zone: its cells (hexahedra or points) and where each variable lives."""
+    blocks = []
+    for z in model.zones:
+        var = {}
+        for name in variables:
+            if name in ("displacement", "velocity", "acceleration"):
+                var[name] = ("node", 3)
+            else:
+                where, values = z.physics.field(name)
+                var[name] = (where, 1 if values.ndim == 1 else values.shape[1])
+        cells, conn = z.physics.field_mesh()
+        blocks.append(Block(z.name, cells, z.X, conn, var))
+    return blocks
 
 
 class Recorder:

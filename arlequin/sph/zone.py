@@ -3,67 +3,51 @@
 Formulation: Rabczuk, Belytschko & Xiao (2004), with the corrected kernel gradient, a variational
 form of Ganzenmueller's (2015) hourglass control and Monaghan's artificial viscosity. The
 equations and sign conventions are in :mod:`arlequin.sph.forces` (METHOD.md sections 5-6).
+:class:`SPHZone` implements the zone interface :class:`arlequin.model.zone.ZonePhysics`.
 
-Defaults, and why
------------------
+Defaults, and why (measured in benchmarks/sph_defaults.md)
+-----------------------------------------------------------
 * kernel ``cubic_spline`` with h = 1.0 x spacing (:data:`DEFAULT_KERNEL`,
   :data:`DEFAULT_SMOOTHING`). With h = s the support 2h holds the 26 neighbours of the
   3 x 3 x 3 lattice stencil; a box corner keeps 7 and its moment matrix M_i stays well
-  conditioned (smallest eigenvalue 0.30; 1.02 in the interior). It is both the most accurate
-  and the cheapest choice: on the Table 1 bar at 0.5 mm (nu = 0, no stabilisation, safety 0.9)
-  the peak arrives +0.40 % late with h = s against +0.64 % with h = 1.3 s (80 neighbours).
-  Along a lattice axis the h = s stencil is the central difference whatever the kernel, so
-  Wendland C2 gives the same timing (+0.41 %) with a 3 % smaller stable step.
+  conditioned. It is both the most accurate and the cheapest choice on the Table 1 bar (a wider
+  support adds neighbours and dispersion). Along a lattice axis the h = s stencil is the central
+  difference whatever the kernel, so Wendland C2 gives the same timing with a smaller step.
 * valid smoothing range h / s in :data:`SMOOTHING_RANGE` = [0.75, 2.0]: at h/s <= 1/sqrt(2)
   only the 6 face neighbours are left, too few for a robust correction and with many more
-  zero-energy modes; above 2 the cost (250 neighbours at h = 2 s) and the dispersion error
-  grow with no gain in accuracy.
-* hourglass coefficient c_hg = :data:`DEFAULT_HOURGLASS` = 1.0. On the lattice the checkerboard
-  mode, which the corrected gradient cannot see, then oscillates at w = 1.39 sqrt(c_hg E / rho)/s
-  instead of drifting freely (top of the elastic spectrum: 1.65 c_d / s). The penalty vanishes
-  for linear fields, and for a long wave k n it adds
-  c_hg E/(lambda + 2 mu) V sum_d w_d (n.d)^4/|d|^2 k^2/4 to (w / c_d k)^2 (see
-  :func:`lattice_dispersion`): it partly cancels the lag of the stencil (phase velocity
-  1 - (ks)^2/6 for c_hg = 0, 1 - 0.138 (ks)^2 for c_hg = 1 along an axis; Table 1 bar at 0.5 mm:
-  +0.40 % -> +0.32 %), and it costs 6 % of the stable step at nu = 0 (4 % at nu = 0.22).
-  k_ij uses the material's (undamaged) Young's modulus: a damaged particle keeps its hourglass
-  stiffness until its bonds are removed.
+  zero-energy modes; above 2 the cost and the dispersion error grow with no gain in accuracy.
+* hourglass coefficient c_hg = :data:`DEFAULT_HOURGLASS` = 1.0. The checkerboard mode, which
+  the corrected gradient cannot see, then oscillates (below the top of the elastic spectrum)
+  instead of drifting freely. The penalty vanishes for linear fields, and for a long wave k n it
+  adds c_hg E/(lambda + 2 mu) V sum_d w_d (n.d)^4/|d|^2 k^2/4 to (w / c_d k)^2 (see
+  :func:`arlequin.sph.spectrum.lattice_dispersion`): it partly cancels the lag of the stencil
+  (phase velocity 1 - (ks)^2/6 for c_hg = 0 along an axis), at the price of a few % of the
+  stable step (benchmarks/sph_hourglass.md for the bar). k_ij uses the material's (undamaged)
+  Young's modulus: a damaged particle keeps its hourglass stiffness until its bonds are removed.
 * artificial viscosity (q1, q2) = :data:`DEFAULT_VISCOSITY` = (0.06, 1.5), the magnitudes of the
   usual linear and quadratic bulk-viscosity defaults of explicit shock codes. The linear term
-  damps the bar pulse (-0.9 % in amplitude at 2 L/c at 0.5 mm, -0.45 % at 0.25 mm) and does
-  nothing for timing; the quadratic term only acts in strong compression (impact).
+  slightly damps a smooth pulse and does nothing for timing; the quadratic term only acts in
+  strong compression (impact).
 Every coefficient set to 0 switches its term off.
 
 Stable time step
 ----------------
-``stable_dt(v) = factor * h / (c_d + max|v|)`` where ``factor`` is *measured*, not guessed: on a
-lattice block of the zone's kernel, h / s, hourglass coefficient and Poisson ratio (with its free
-faces, edges and corners) the linearised stiffness K and the viscous matrix C are assembled and
+``stable_dt(u, v) = factor * h / (c_d + max|v|)`` where ``factor`` is *measured*, not guessed: on
+a lattice block of the zone's kernel, h / s, hourglass coefficient and Poisson ratio (with its
+free faces, edges and corners) the linearised stiffness K and the viscous matrix C are
+assembled and
     dt_crit = min_k (2 / w_k) (sqrt(1 + xi_k^2) - xi_k),  xi_k = phi_k^T C phi_k / (2 w_k)
 over the eigenpairs (w_k^2, phi_k) of M^-1 K (the central-difference limit with damping,
-Belytschko, Liu & Moran 2000, section 6.3), see :func:`dt_spectrum`. Measured factors (cubic
-spline, no viscosity):
-
-    h/s   c_hg   nu=0    nu=0.22        h/s   c_hg   nu=0    nu=0.22
-    1.0   0      1.213   1.162          1.3   0      1.095   1.057   (1.42 s/c_d; METHOD: 1.4)
-    1.0   0.5    1.179   1.141          1.3   0.3    1.075   1.042
-    1.0   1.0    1.142   1.120          1.3   1.0    1.022   1.006
-    1.0   2.0    1.022   1.071
-    1.0   3.0    0.856   0.913
-
-The hourglass penalty lowers the step by about 6 % per unit of c_hg up to c_hg = 1 and much
-faster beyond (hourglass modes of the surface particles take over the top of the spectrum).
-The default viscosity lowers it by 1 % more at rest (q1 = 0.06) and by 8-12 % at 664 m/s (the
-quadratic term), on top of the c_d + |v| denominator. Checked in the tests: a block of another
-shape is stable for 300 steps at 0.98 of this step and blows up at 1.03. The lattice block
-stands for a zone cut from a cubic lattice (s = median(V)^(1/3)); a zone whose particles are
-irregular should check its step in a run.
+Belytschko, Liu & Moran 2000, section 6.3), see :func:`arlequin.sph.spectrum.dt_spectrum`; the
+factors are tabulated in benchmarks/sph_defaults.md. The hourglass penalty and the viscosity
+lower the step (the quadratic viscosity term grows with |v|, on top of the c_d + |v|
+denominator). Checked in the tests: a block of another shape is stable for 300 steps just under
+this step and blows up just above it. The lattice block stands for a zone cut from a cubic
+lattice (s = median(V)^(1/3)); a zone whose particles are irregular should check its step in a
+run.
 """
 
 from __future__ import annotations
-
-import functools
-from types import SimpleNamespace
 
 import numpy as np
 
@@ -200,6 +184,9 @@ class SPHZone:
     e_hg : (n,) hourglass energy of each particle's stencil (J)
     f_viscous : (n, 3) viscous part of the last f_int (N);  f_hourglass : None (variational)
     """
+
+    #: what one point of the zone is called in messages (zone interface)
+    point_name = "particle"
 
     def __init__(self, X, volume, h, kernel, material, weight, hourglass, viscosity,
                  neighbours, M, r, wv, dw):  # fmt: skip
@@ -395,6 +382,8 @@ class SPHZone:
 
     def _spectrum(self):
         if self._dt_spectrum is None:
+            from arlequin.sph.spectrum import dt_spectrum  # it builds SPH zones
+
             self._dt_spectrum = dt_spectrum(
                 self.kernel, round(self.smoothing_ratio, 9), self.hourglass, self.material.poisson
             )
@@ -406,12 +395,13 @@ class SPHZone:
         w_hat, _ = self._spectrum()
         return float(2.0 / w_hat.max())
 
-    def stable_dt(self, v: np.ndarray | None = None) -> float:
+    def stable_dt(self, u: np.ndarray | None, v: np.ndarray | None) -> float:
         """Central-difference stable step (s): factor h / (c_d + max|v|), see the module docstring.
 
-        The factor includes the hourglass stiffening and the damping of the artificial viscosity
-        (its quadratic term enters as an extra linear coefficient q2 * 2 max|v| (h/s) / c_d).
-        The caller applies the deck's safety factor.
+        u (m) does not enter (the factor is that of the reference lattice). The factor includes
+        the hourglass stiffening and the damping of the artificial viscosity (its quadratic term
+        enters as an extra linear coefficient q2 * 2 max|v| (h/s) / c_d). The caller applies the
+        deck's safety factor.
         """
         c = self.sound_speed
         vmax = 0.0 if v is None or v.size == 0 else float(np.sqrt((v * v).sum(axis=1).max()))
@@ -422,121 +412,32 @@ class SPHZone:
         factor = float(np.min(2.0 / w_hat * (np.sqrt(1.0 + xi * xi) - xi)))
         return factor * self.h / (c + vmax)
 
+    # ------------------------------------------------------------------ zone interface
+    def kick_external(self, f_ext: np.ndarray) -> None:
+        """The kick uses the external forces as they are (zone interface)."""
 
-def _unit_material(nu: float) -> Material:
-    from arlequin.materials import build_material
+    def viscous_forces(self) -> np.ndarray:
+        """(n, 3) viscous part of the last f_int (N): ``f_viscous``, the zone's own array,
+        overwritten by the next internal_forces call (zone interface)."""
+        return self.f_viscous
 
-    return build_material(SimpleNamespace(model="elastic", density=1.0, young=1.0, poisson=nu))
+    def health(self) -> None:
+        """Nothing to report: a particle cannot invert (zone interface)."""
+        return None
 
+    def field_mesh(self) -> tuple[str, None]:
+        """("points", None): the fields are per particle (zone interface)."""
+        return "points", None
 
-@functools.lru_cache(maxsize=64)
-def dt_spectrum(kernel: str, h_ratio: float, hourglass: float, nu: float, n_side: int = 0):
-    """Measured spectrum of a lattice block for the stable step, dimensionless.
+    def field(self, name: str) -> tuple[str, np.ndarray] | None:
+        """("node", (n, 6) Cauchy stress, Pa) for "stress", ("node", (n,) damage D) for
+        "damage", else None (zone interface)."""
+        if name == "stress":
+            return "node", self.particle_stress()
+        if name == "damage":
+            return "node", self.damage()
+        return None
 
-    A cube of ``n_side``^3 particles (spacing 1, E = rho = 1; by default the smallest cube with
-    an interior particle whose whole stencil is inside, and at least 6) is built with the given
-    kernel, h / s, hourglass coefficient and Poisson ratio. The linearised stiffness K (forward
-    differences of f_int in u at u = 0, relative error ~1e-6) and the viscous matrix C (q1 = 1,
-    q2 = 0, acting on every pair: an upper bound of the one-sided viscosity) are assembled.
-    Returns ``(w_hat, xi1)``: the non-zero eigenfrequencies of M^-1 K in units of c_d / h, and the
-    damping ratio phi^T C phi / (2 w) of each mode for q1 = 1 (xi scales linearly with q1).
-    Cached per process; about 0.5 s for h = s, 2 s for h = 1.3 s.
-    """
-    import numba
-
-    from arlequin.sph.particles import lattice_points
-
-    support = KERNELS[kernel][2]
-    if n_side == 0:
-        n_side = max(6, 2 * int(np.ceil(support * h_ratio * (1.0 - _SUPPORT_SHRINK))) + 1)
-    X = lattice_points([0.0, 0.0, 0.0], [n_side] * 3, 1.0)
-    n = X.shape[0]
-    mat = _unit_material(nu)
-    h = float(h_ratio)
-    zone = SPHZone.build(X, np.ones(n), h, kernel, mat, np.ones(n), hourglass, (0.0, 0.0))
-    nd = 3 * n
-    K = np.empty((nd, nd))
-    u = np.zeros((n, 3))
-    v = np.zeros((n, 3))
-    f = np.empty((n, 3))
-    delta = 1e-6
-    threads = numba.get_num_threads()
-    numba.set_num_threads(1)  # thousands of tiny calls: thread start-up would dominate
-    try:
-        for col in range(nd):
-            u.flat[col] = delta
-            zone.internal_forces(u, v, 0.0, f)
-            u.flat[col] = 0.0
-            K[:, col] = f.ravel() / delta
-    finally:
-        numba.set_num_threads(threads)
-    K = 0.5 * (K + K.T)
-    # two-sided linear dashpots: f_int_i = sum_j c_ij X_ij X_ij^T (v_i - v_j) / (|X_ij|^2 + eta^2)
-    nl = zone.neighbours
-    Xij = X[nl.idx] - X[nl.row]
-    coef = zone.c_visc * mat.dilatational_wave_speed * h / ((Xij * Xij).sum(axis=1) + 0.01 * h * h)
-    blocks = coef[:, None, None] * Xij[:, :, None] * Xij[:, None, :]
-    C = np.zeros((n, 3, n, 3))
-    np.add.at(C, (nl.row, slice(None), nl.idx), -blocks)
-    diag = np.zeros((n, 3, 3))
-    np.add.at(diag, nl.row, blocks)
-    C[np.arange(n), :, np.arange(n), :] += diag
-    C = C.reshape(nd, nd)
-    minv = 1.0 / np.sqrt(np.repeat(zone.mass, 3))
-    w2, phi = np.linalg.eigh(minv[:, None] * K * minv[None, :])
-    keep = w2 > 1e-8 * w2[-1]  # drop the six rigid-body modes (and any zero-energy mode)
-    w2, phi = w2[keep], phi[:, keep]
-    w = np.sqrt(w2)
-    Cm = minv[:, None] * C * minv[None, :]
-    xi1 = np.einsum("ik,ij,jk->k", phi, Cm, phi) / (2.0 * w)
-    return w * h / mat.dilatational_wave_speed, xi1
-
-
-def lattice_dispersion(
-    kernel: str,
-    h_ratio: float,
-    hourglass: float,
-    nu: float,
-    ks: np.ndarray,
-    direction=(1.0, 0.0, 0.0),
-) -> np.ndarray:
-    """Phase velocity / c_d of a longitudinal plane wave in the interior of a cubic lattice.
-
-    For u_j = U exp(i k . X_j) with k = (ks / s) n, interior particles have L_i = I / m and
-    g_d = L grad w(d); then H = U (x) i gamma with gamma = V sum_d sin(k . d) g_d, and
-        rho V w^2 = (lambda + 2 mu) V |gamma|^2 + sum_d k_d [(1 - cos k.d)^2 + (sin k.d - gamma.d)^2]
-    (the second sum is the hourglass penalty, k_d = c_hg E V^2 w(|d|) / |d|^2), valid for n along
-    a lattice axis or diagonal (gamma parallel to n). For small ks the stencil makes waves slower
-    by O(ks^2) and the penalty adds c_hg E / (lambda + 2 mu) V sum_d w_d (n.d)^4 / |d|^2 k^2 / 4
-    to (w / c_d k)^2.
-    """
-    w_fn, dw_fn, support = KERNELS[kernel]
-    R = support * h_ratio * (1.0 - _SUPPORT_SHRINK)
-    m = int(np.ceil(R))
-    g = np.arange(-m, m + 1, dtype=float)
-    d = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)
-    r = np.linalg.norm(d, axis=1)
-    keep = (r > 0) & (r < R)
-    d, r = d[keep], r[keep]
-    h = float(h_ratio)
-    wv = np.array([w_fn(x, h) for x in r])
-    dw = np.array([dw_fn(x, h) for x in r])
-    mom = (-dw / r)[:, None, None] * d[:, :, None] * d[:, None, :]
-    L = np.linalg.inv(mom.sum(axis=0))
-    grad = -(dw / r)[:, None] * d
-    gd = grad @ L.T
-    e = 1.0
-    lam = e * nu / ((1 + nu) * (1 - 2 * nu))
-    mu = e / (2 * (1 + nu))
-    n = np.asarray(direction, float)
-    n = n / np.linalg.norm(n)
-    ks = np.atleast_1d(np.asarray(ks, float))
-    kd = hourglass * e * wv / r**2
-    out = np.empty(ks.shape)
-    for t, kk in enumerate(ks):
-        kdot = kk * (d @ n)
-        gamma = (np.sin(kdot)[:, None] * gd).sum(axis=0)
-        khg = (kd * ((1 - np.cos(kdot)) ** 2 + (np.sin(kdot) - d @ gamma) ** 2)).sum()
-        w2 = (lam + 2 * mu) * (gamma @ n) ** 2 + khg
-        out[t] = np.sqrt(w2 / (lam + 2 * mu)) / kk
-    return out
+    def sizes(self) -> dict[str, int]:
+        """{"particles": n, "neighbours": active bonds, both directions} (zone interface)."""
+        return {"particles": self.n_particles, "neighbours": int(np.sum(self.neighbour_counts()))}

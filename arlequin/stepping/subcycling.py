@@ -32,6 +32,9 @@ step (dt m a = dT a).
 State (one :class:`Subcycle` per subcycled FE zone, nn nodes): ``small`` (ns,) int64 S-node ids,
 ``large`` (nl,) int64 L-node ids, ``small_elements`` (nes,) int64 ids of E_small, ``physics`` the
 FEZone of E_small over its own nodes ``sub_nodes`` (nsub,) int64 (S nodes first).
+:class:`SubcycledFE` wraps the zone's FEZone and its Subcycle into one zone physics
+(:class:`arlequin.model.zone.ZonePhysics`) that keeps the phase of the coarse cycle itself, so
+the time loop steps it like any other zone.
 """
 
 from __future__ import annotations
@@ -42,7 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from arlequin.fe.zone import FEZone
+from arlequin.fe.zone import FEZone, inverted_message
 
 
 @njit(cache=True)
@@ -143,14 +146,14 @@ class Subcycle:
     def internal_forces(self, u: np.ndarray, dt: float, f_int: np.ndarray) -> None:
         """Kick force of a fine step: f_small of the E_small elements at u, zero elsewhere."""
         gather_rows(u, self.sub_nodes, self._u_sub)
-        self.physics.internal_forces(self._u_sub, dt, self._f_sub)
+        self.physics.internal_forces(self._u_sub, None, dt, self._f_sub)
         f_int.fill(0.0)
         scatter_rows(self._f_sub, self.sub_nodes.size, self.sub_nodes, f_int)
 
     def coarse_forces(self, u: np.ndarray, dt: float, f_int: np.ndarray) -> None:
         """Kick force of a coarse time from the full evaluation in ``f_int``: f_small + m f_large."""
         gather_rows(u, self.sub_nodes, self._u_sub)
-        self.physics.internal_forces(self._u_sub, dt, self._f_sub)
+        self.physics.internal_forces(self._u_sub, None, dt, self._f_sub)
         coarse_kick_forces(f_int, self._f_sub, self.sub_nodes, self.small.size, self.m)
 
     def external_forces(self, coarse: bool, f_ext: np.ndarray) -> None:
@@ -164,6 +167,95 @@ class Subcycle:
             "small_elements": int(self.small_elements.size),
             "large_elements": int(self.n_elements - self.small_elements.size),
         }  # fmt: skip
+
+
+class SubcycledFE:
+    """Zone physics of a subcycled FE zone: its FEZone ``fe`` stepped through its ``subcycle``.
+
+    The k-th :meth:`internal_forces` call (k = 0 for the state before the first step, then one
+    per fine step) is a coarse evaluation when k % m == 0: the full zone with the step m dt,
+    turned into the kick force f_small + m f_large (:meth:`Subcycle.coarse_forces`); otherwise
+    the kick force is f_small alone (:meth:`Subcycle.internal_forces`). :meth:`kick_external`
+    weights the L-node loads of the step last evaluated (m at a coarse time, else 0), and
+    :meth:`health` checks the elements evaluated in it. Energies, fields and sizes are those of
+    the full zone, as evaluated at the last coarse time (the time loop samples them there only).
+
+    Attributes
+    ----------
+    fe : FEZone
+        The whole zone.
+    subcycle : Subcycle
+        Its partition and E_small evaluation (``subcycle.sizes()`` for summary.json).
+    m : int
+        Fine steps per coarse step.
+    phase : int
+        k % m of the next internal_forces call (0: it is a coarse evaluation). The only state of
+        the wrapper: a checkpoint saves it and restores it with the zone's arrays.
+    """
+
+    #: what one point of the zone is called in messages (zone interface)
+    point_name = "node"
+
+    def __init__(self, fe: FEZone, subcycle: Subcycle):
+        self.fe = fe
+        self.subcycle = subcycle
+        self.m = int(subcycle.m)
+        self.phase = 0
+
+    @property
+    def coarse(self) -> bool:
+        """Whether the last internal_forces call was a coarse evaluation."""
+        return (self.phase - 1) % self.m == 0
+
+    # ------------------------------------------------------------------ per step
+    def internal_forces(self, u: np.ndarray, v: np.ndarray | None, dt: float, f_int: np.ndarray) -> None:
+        """Kick force f_int (nn, 3) (N) of this fine step at u (m), see the class docstring; ``dt``
+        (s) is the fine step. Advances :attr:`phase`."""
+        if self.phase == 0:
+            # the full evaluation closes a coarse step of m fine ones
+            self.fe.internal_forces(u, v, self.m * dt, f_int)
+            self.subcycle.coarse_forces(u, dt, f_int)
+        else:
+            self.subcycle.internal_forces(u, dt, f_int)
+        self.phase = (self.phase + 1) % self.m
+
+    def kick_external(self, f_ext: np.ndarray) -> None:
+        """Weight the L-node external forces for the step last evaluated: m at a coarse time, else 0."""
+        self.subcycle.external_forces(self.coarse, f_ext)
+
+    def viscous_forces(self) -> None:
+        return None
+
+    def health(self) -> str | None:
+        """An inverted element among those evaluated in the last call (the whole zone at a coarse
+        time, E_small otherwise), named by its index in the whole zone; else None."""
+        if self.coarse:
+            return self.fe.health()
+        det, e = self.subcycle.physics.min_det_F()
+        return inverted_message(int(self.subcycle.small_elements[e]), det) if det <= 0.0 else None
+
+    def stable_dt(self, u: np.ndarray | None = None, v: np.ndarray | None = None) -> float:
+        """The whole zone's single-rate limit (s), which :func:`substep_ratio` divides into."""
+        return self.fe.stable_dt(u, v)
+
+    # ------------------------------------------------------------------ energies (J), outputs
+    def strain_energy(self) -> float:
+        return self.fe.strain_energy()
+
+    def hourglass_energy(self) -> float:
+        return self.fe.hourglass_energy()
+
+    def damage_dissipation(self) -> float:
+        return self.fe.damage_dissipation()
+
+    def field_mesh(self) -> tuple[str, np.ndarray]:
+        return self.fe.field_mesh()
+
+    def field(self, name: str) -> tuple[str, np.ndarray] | None:
+        return self.fe.field(name)
+
+    def sizes(self) -> dict[str, int]:
+        return self.fe.sizes()
 
 
 def substep_ratio(safety: float, dt_zone: float, dt: float) -> int:

@@ -23,10 +23,10 @@ MIXED_1TO1 = ("parts.bar_sph.spacing=1e-3",)
 
 @pytest.fixture(autouse=True)
 def _no_cost_estimate(monkeypatch, tmp_path):
-    """These runs do not measure the machine's cost calibration (arlequin.app.cost)."""
-    from arlequin.app import cost
-    monkeypatch.setenv(cost.CACHE_ENV, str(tmp_path / "cache"))
-    monkeypatch.setenv(cost.NO_COST_ENV, "1")
+    """These runs do not measure the machine's cost calibration (arlequin.app.calibration)."""
+    from arlequin.app import calibration
+    monkeypatch.setenv(calibration.CACHE_ENV, str(tmp_path / "cache"))
+    monkeypatch.setenv(calibration.NO_COST_ENV, "1")
 
 
 def _table(path):
@@ -80,7 +80,7 @@ def test_fe_bar_is_stable_and_accurate_for_safety_up_to_the_exact_critical_step(
     # central differences conserve the leapfrog energy to round-off in a linear-elastic run;
     # SVK at 1e-4 strain adds ~1e-10
     assert _energy_error_over_peak(tmp_path / "r") < 1e-8
-    from arlequin.app.runner import compare_reference
+    from arlequin.analysis.reference import compare_reference
 
     rows = compare_reference(d, s["extrema"])
     assert rows and all(r["ok"] for r in rows), rows  # the deck's 0.5 % tolerance

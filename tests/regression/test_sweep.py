@@ -15,7 +15,7 @@ import os
 import pytest
 from click.testing import CliRunner
 
-from arlequin.app import cost
+from arlequin.app import calibration, estimate, features
 from arlequin.app.sweep import combinations, parse_vary, read_table, run_folder, run_one, sweep
 from arlequin.cli import main
 from tests.conftest import DECKS
@@ -28,15 +28,15 @@ CELLS = "parts.bar.mesh.box.cells=[18,1,1],[36,1,1]"
 @pytest.fixture(autouse=True)
 def _no_calibration(monkeypatch, tmp_path):
     """Runs here do not measure this machine's calibration (an empty cache, estimate off)."""
-    monkeypatch.setenv(cost.CACHE_ENV, str(tmp_path / "cache"))
-    monkeypatch.setenv(cost.NO_COST_ENV, "1")
+    monkeypatch.setenv(calibration.CACHE_ENV, str(tmp_path / "cache"))
+    monkeypatch.setenv(calibration.NO_COST_ENV, "1")
 
 
 @pytest.fixture(scope="module")
 def local_sweep(tmp_path_factory):
     """One two-run sweep on the local pool (2 jobs), through the command line."""
     out = tmp_path_factory.mktemp("sweep") / "s"
-    env = {cost.NO_COST_ENV: "1"}
+    env = {calibration.NO_COST_ENV: "1"}
     old = {k: os.environ.get(k) for k in env}
     os.environ.update(env)
     try:
@@ -184,15 +184,15 @@ def test_dask_local_cluster_gives_the_same_rows_as_the_local_pool(local_sweep, t
 
 
 # ----------------------------------------------------------------------------- cost prediction
-def _fake_calibration(threads: int, **over) -> cost.Calibration:
-    base = dict(version=cost.__version__, threads=threads, created="test", base=1e-4, zone=1e-5, point=1e-8,
+def _fake_calibration(threads: int, **over) -> calibration.Calibration:
+    base = dict(version=calibration.__version__, threads=threads, created="test", base=1e-4, zone=1e-5, point=1e-8,
                 fe_elem={"hex8_reduced/serial": 1e-7, "hex8_reduced/parallel": 5e-8,
                          "hex8_full/serial": 4e-7, "hex8_full/parallel": 2e-7},
                 sph_particle=1e-7, sph_pair=1e-8, sph_pair_hourglass=1e-8, sph_pair_viscosity=5e-9,
                 sph_zone=1e-4, cpl=1e-5, cpl_nnz=1e-8, probe=1e-6, frame=1e-3, frame_value=1e-8, close=0.01,
                 first_call={"fe": 0.2, "sph": 0.01, "mixed": 0.05})
     base.update(over)
-    return cost.Calibration(**base)
+    return calibration.Calibration(**base)
 
 
 def test_calibration_is_cached_per_version_and_thread_count_and_measured_again_when_missing(monkeypatch):
@@ -202,30 +202,36 @@ def test_calibration_is_cached_per_version_and_thread_count_and_measured_again_w
         calls.append(threads)
         return _fake_calibration(threads or 1)
 
-    monkeypatch.setattr(cost, "calibrate", fake)
-    path = cost.calibration_path(3)
-    assert path.parent == cost.cache_dir() and f"v{cost.__version__}" in path.name and path.name.endswith("-t3.json")
-    assert cost.load_calibration(3, calibrate_if_missing=False) is None and calls == []
-    first = cost.load_calibration(3)
+    monkeypatch.setattr(calibration, "calibrate", fake)
+    path = calibration.calibration_path(3)
+    assert path.parent == calibration.cache_dir() and f"v{calibration.__version__}" in path.name and path.name.endswith("-t3.json")
+    assert calibration.load_calibration(3, calibrate_if_missing=False) is None and calls == []
+    first = calibration.load_calibration(3)
     assert calls == [3] and path.exists()
-    assert cost.load_calibration(3) == first and calls == [3]  # read back, not measured again
-    cost.load_calibration(1)
+    assert calibration.load_calibration(3) == first and calls == [3]  # read back, not measured again
+    calibration.load_calibration(1)
     assert calls == [3, 1]  # another thread count is another file
     path.write_text("{not json")
-    cost.load_calibration(3)
+    calibration.load_calibration(3)
     assert calls == [3, 1, 3]  # a corrupt file is measured again
 
 
-def test_run_summary_records_the_predicted_wall_time_and_the_measured_ratio(run_deck_with, monkeypatch, tmp_path):
-    monkeypatch.delenv(cost.NO_COST_ENV)
-    cal = _fake_calibration(cost.numba_threads())
-    path = cost.calibration_path()
+def test_run_summary_records_the_predicted_wall_time_and_the_measured_ratio(monkeypatch, tmp_path):
+    from arlequin.deck import load_deck
+
+    monkeypatch.delenv(calibration.NO_COST_ENV)
+    cal = _fake_calibration(calibration.numba_threads())
+    path = calibration.calibration_path()
     path.parent.mkdir(parents=True)
     path.write_text(cal.to_json())
-    d, s = run_deck_with("bar_fe.yaml", *TINY, out=tmp_path / "r")
-    on_disk = json.loads((tmp_path / "r" / "summary.json").read_text())
+    # `arlequin run` records the estimate (the runner itself does not: arlequin.app.estimate)
+    res = CliRunner().invoke(main, ["run", BAR, "-q", "-o", str(tmp_path / "r"), *sum((["--set", t] for t in TINY), [])],
+                             catch_exceptions=False)
+    assert res.exit_code == 0, res.output
+    d = load_deck(BAR, TINY)
+    on_disk = s = json.loads((tmp_path / "r" / "summary.json").read_text())
     assert on_disk["finished"] is True
-    est = cost.predict(d, _model(d), on_disk["wall_time_phases"]["build"], cal, load_others=0.0)
+    est = estimate.predict(d, _model(d), on_disk["wall_time_phases"]["build"], cal, load_others=0.0)
     assert on_disk["predicted_wall_time"] == pytest.approx(est.wall_time, rel=1e-12)
     assert on_disk["wall_time_over_predicted"] == pytest.approx(on_disk["wall_time"] / est.wall_time, rel=1e-12)
     c = on_disk["cost"]
@@ -243,9 +249,9 @@ def _model(deck):
 
 
 def test_validate_prints_sizes_step_memory_and_the_wall_time_estimate(monkeypatch):
-    path = cost.calibration_path()
+    path = calibration.calibration_path()
     path.parent.mkdir(parents=True)
-    path.write_text(_fake_calibration(cost.numba_threads()).to_json())
+    path.write_text(_fake_calibration(calibration.numba_threads()).to_json())
     res = CliRunner().invoke(main, ["validate", BAR], catch_exceptions=False)
     assert res.exit_code == 0, res.output
     for word in ("nodes        1332", "elements     900", "dt stable", "steps        89", "memory", "fields       23 frames",
@@ -258,8 +264,8 @@ def test_predicted_frames_are_the_frames_a_run_writes(run_deck_with, tmp_path, e
     d, s = run_deck_with("bar_fe.yaml", "parts.bar.mesh.box.cells=[6,1,1]", f"output.fields.every={every!r}",
                          f"time.end={end!r}", out=tmp_path / "f")
     m = _model(d)
-    assert cost.frames_of(d, m.n_steps, m.dt) == s["field_frames"]
-    feat = cost.features(d, m)
+    assert features.frames_of(d, m.n_steps, m.dt) == s["field_frames"]
+    feat = features.features(d, m)
     # displacement, velocity (3 per node) and stress (6 per element) of 28 nodes and 6 elements
     assert feat["frame_values"] == 2 * 3 * 28 + 6 * 6
 
@@ -277,12 +283,12 @@ def test_memory_estimate_matches_what_the_model_allocates():
     model = build_model(deck)
     held = tracemalloc.get_traced_memory()[0] - before
     tracemalloc.stop()
-    est = cost.memory_bytes(model)
+    est = features.memory_bytes(model)
     assert 0.7 * held < est <= 1.05 * held, (est, held)
 
 
 def test_real_calibration_measures_finite_unit_costs(monkeypatch):
-    cal = cost.calibrate(1)
+    cal = calibration.calibrate(1)
     for f in dataclasses.fields(cal):
         v = getattr(cal, f.name)
         for x in (v.values() if isinstance(v, dict) else [v]):

@@ -17,6 +17,7 @@ from arlequin.deck import (
     load_deck_text,
 )
 from arlequin.deck.errors import NO_VALUE, Issue
+from arlequin.deck.schema import FEATURE_NAMES
 
 # The mixed bar of DECK.md, verbatim.
 BAR = """\
@@ -435,11 +436,10 @@ def test_model_issues_get_the_line_or_set_origin_from_the_deck(tmp_path):
 
 # ------------------------------------------------------------------------------ gated features
 def test_gated_features_are_listed_in_one_constant():
-    assert NOT_AVAILABLE_YET == {"friction"}
+    assert NOT_AVAILABLE_YET == {"friction"} and set(FEATURE_NAMES) == NOT_AVAILABLE_YET
 
 
-def test_impact_deck_with_crater_output_loads_and_friction_is_still_refused(tmp_path):
-    impact = """\
+IMPACT = """\
 materials:
   hsc: {model: mazars, density: 2300, young: 30 GPa, poisson: 0.22, tensile_strength: 19.3 MPa,
         At: 1.0, Bt: 1.0e4, Ac: 1.2, Bc: 445, delay: {a: 1.0, tau_c: 8 us}}
@@ -465,6 +465,10 @@ output:
 reference:
   crater: {depth_of_penetration: 50 mm, crater_diameter: 100 mm}
 """
+
+
+def test_impact_deck_with_crater_output_loads_and_friction_is_still_refused(tmp_path):
+    impact = IMPACT
     error = problems(impact.replace("friction: 0.0", "friction: 0.2"), tmp_path=tmp_path)
     assert [i.path for i in error.issues] == ["contacts.0.friction"]
     assert error.issues[0].rule.startswith("not available yet: ")
@@ -491,6 +495,118 @@ def test_material_registry_builds_from_the_loaded_spec(tmp_path):
     assert material.young == 3e10 and material.density == 2300.0
 
 
+# ------------------------------------------------------------------------------ materials
+def test_each_material_keeps_only_its_own_keys_with_their_defaults(tmp_path):
+    from arlequin.materials import mazars, rigid
+
+    deck = load_deck_text(IMPACT, tmp_path)
+    hsc, steel = deck.materials["hsc"], deck.materials["steel_rigid"]
+    assert isinstance(hsc, mazars.Spec) and isinstance(steel, rigid.Spec)
+    assert (hsc.kappa0, hsc.beta, hsc.equivalent_strain, hsc.critical_damage) == (
+        19.3e6 / 30e9, 1.06, "dynamic", 0.99,
+    )  # fmt: skip
+    assert (hsc.delay.a, hsc.delay.tau_c) == (1.0, 8e-6)
+    settings = deck.effective_settings()["materials"]
+    assert settings["steel_rigid"] == {"model": "rigid", "density": 7850.0}
+    assert list(settings["hsc"]) == [
+        "model", "density", "young", "poisson", "tensile_strength", "kappa0", "At", "Bt", "Ac",
+        "Bc", "beta", "equivalent_strain", "delay", "critical_damage",
+    ]  # fmt: skip
+    bar = load_deck_text(BAR, tmp_path).effective_settings()["materials"]["concrete"]
+    assert bar == {"model": "elastic", "density": 2300.0, "young": 3e10, "poisson": 0.0}
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "path", "fragment", "rule"),
+    [
+        ("steel_rigid: {model: rigid, density: 7850}",
+         "steel_rigid: {model: rigid, density: 7850, young: 200 GPa}",
+         "materials.steel_rigid.young", "steel_rigid:", "only for model elastic | neo_hookean | mazars"),
+        ("steel_rigid: {model: rigid, density: 7850}",
+         "steel_rigid: {model: rigid, density: 7850, densty: 1}",
+         "materials.steel_rigid.densty", "steel_rigid:", "unknown key (did you mean density?)"),
+        ("delay: {a: 1.0, tau_c: 8 us}", "delay: {a: 1.0, tau_c: 8 us, tau: 1}",
+         "materials.hsc.delay.tau", "delay:", "unknown key (did you mean tau_c?)"),
+        ("model: mazars,", "model: mazar,", "materials.hsc.model", "model: mazar",
+         'must be one of elastic | neo_hookean | mazars | rigid, got "mazar"'),
+        ("{model: rigid, density: 7850}", "{density: 7850}", "materials.steel_rigid.model",
+         "steel_rigid:", "required key missing (elastic | neo_hookean | mazars | rigid)"),
+    ],
+    ids=["rigid_given_young", "typo_in_rigid", "typo_in_mazars_delay", "unknown_model", "no_model"],
+)  # fmt: skip
+def test_a_key_foreign_to_a_material_is_refused_at_its_path_and_line(
+    tmp_path, old, new, path, fragment, rule
+):
+    text = edit(old, new, IMPACT)
+    error = problems(text, tmp_path=tmp_path)
+    assert [str(i) for i in error.issues] == [f"{path} (line {line_of(text, fragment)}): {rule}"]
+
+
+def test_every_problem_of_a_mazars_material_is_reported_at_once(tmp_path):
+    text = edit("tensile_strength: 19.3 MPa,", "", IMPACT)
+    text = edit("Bc: 445,", "Bc: -445,", text)
+    text = edit("At: 1.0,", "", text)
+    error = problems(text, tmp_path=tmp_path)
+    assert [(i.path, i.rule) for i in error.issues] == [
+        ("materials.hsc.tensile_strength", "required key missing (or give kappa0)"),
+        ("materials.hsc.At", "required key missing (for model mazars)"),
+        ("materials.hsc.Bc", "must be >= 0"),
+    ]
+
+
+def test_the_material_union_is_the_registry():
+    from arlequin.deck.schema import MaterialSpec, material_spec, union_choices
+    from arlequin.materials import MATERIALS, rigid
+
+    assert union_choices(material_spec()) == ("model", tuple(MATERIALS))
+    assert all(issubclass(module.Spec, MaterialSpec) for module in MATERIALS.values())
+    spec = MaterialSpec.model_validate({"model": "rigid", "density": "7850 kg/m^3"})
+    assert type(spec) is rigid.Spec and spec.density == 7850.0
+
+
+@pytest.fixture
+def fresh_material_union():
+    """Rebuild the material union from the registry before and after the test."""
+    from arlequin.deck import schema
+
+    schema.material_spec.cache_clear()
+    schema.material_adapter.cache_clear()
+    yield
+    schema.material_spec.cache_clear()
+    schema.material_adapter.cache_clear()
+
+
+def test_a_new_material_is_one_module_and_one_registry_line(tmp_path, monkeypatch, fresh_material_union):
+    import types
+    from typing import Literal
+
+    from arlequin.deck.schema import material_union
+    from arlequin.deck.types import Positive
+    from arlequin.materials import MATERIALS, build_material, elastic
+    from arlequin.materials.base import IsotropicSpec
+
+    toy = types.ModuleType("toy")
+
+    class Spec(IsotropicSpec):
+        model: Literal["toy"]
+        stiffening: Positive = 2.0
+
+    toy.Spec = Spec
+    toy.build = lambda spec: elastic.build(spec)  # the law does not matter here
+    monkeypatch.setitem(MATERIALS, "toy", toy)  # the one line
+
+    text = edit("model: elastic ", "model: toy\n    stiffening: 3 ")
+    concrete = load_deck_text(text, tmp_path).materials["concrete"]
+    assert type(concrete) is Spec and (concrete.young, concrete.stiffening) == (3e10, 3.0)
+    assert build_material(concrete).young == 3e10
+    foreign = problems(edit("model: elastic ", "model: toy\n    beta: 1 "), tmp_path=tmp_path)
+    assert [(i.path, i.rule) for i in foreign.issues] == [("materials.concrete.beta", "only for model mazars")]
+    foreign = problems(edit("poisson: 0.0 ", "stiffening: 3\n    poisson: 0.0 "), tmp_path=tmp_path)
+    assert [(i.path, i.rule) for i in foreign.issues] == [("materials.concrete.stiffening", "only for model toy")]
+    with pytest.raises(TypeError, match="Literal\\['toy'\\]"):
+        material_union({"toy": elastic})  # a registry line whose Spec has another model name
+
+
 def test_kernel_choices_match_the_sph_kernel_registry():
     import typing
 
@@ -515,9 +631,13 @@ def test_every_schema_key_is_documented_in_docs_deck_md():
     prose = re.sub(r"```.*?```", "", DOCS.read_text(), flags=re.S)  # drop code blocks
     for span in re.findall(r"`([^`]+)`", prose):
         tokens.update(re.findall(r"\w+", span))
+    from arlequin.materials import MATERIALS
+
+    modules = (schema, *MATERIALS.values())  # a material's keys are declared in its module
     keys = {
         name
-        for _, cls in inspect.getmembers(schema, inspect.isclass)
+        for module in modules
+        for _, cls in inspect.getmembers(module, inspect.isclass)
         if issubclass(cls, schema.Spec) and cls is not schema.Spec
         for name in cls.model_fields
     }

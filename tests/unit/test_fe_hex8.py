@@ -64,9 +64,9 @@ def linear_stiffness(zone, eps=1e-6 * H):
     u = np.zeros_like(zone.X)
     for col in range(n):
         u.flat[col] = eps
-        zone.internal_forces(u, 0.0, fp)
+        zone.internal_forces(u, None, 0.0, fp)
         u.flat[col] = -eps
-        zone.internal_forces(u, 0.0, fm)
+        zone.internal_forces(u, None, 0.0, fm)
         u.flat[col] = 0.0
         Km[:, col] = ((fp - fm) / (2 * eps)).ravel()
     return 0.5 * (Km + Km.T)
@@ -89,7 +89,7 @@ def test_patch_test_linear_field_gives_exact_uniform_stress(element, strain):
     F0 = np.eye(3) + G
     u = X @ G.T + np.array([1e-4, -2e-4, 3e-4])
     f = np.zeros_like(X)
-    zone.internal_forces(u, 1e-9, f)
+    zone.internal_forces(u, None, 1e-9, f)
 
     np.testing.assert_allclose(zone.F, np.broadcast_to(F0, zone.F.shape), rtol=0, atol=1e-14)
     P0 = svk_pk1(F0, lam, mu)
@@ -123,7 +123,7 @@ def test_rigid_translation_and_finite_rotation_give_zero_stress_and_zero_hourgla
     R = rotation(30.0, [1.0, 2.0, 3.0])
     u = X @ (R - np.eye(3)).T + np.array([0.01, -0.02, 0.005])
     f = np.zeros_like(X)
-    zone.internal_forces(u, 1e-9, f)
+    zone.internal_forces(u, None, 1e-9, f)
     np.testing.assert_allclose(zone.F, np.broadcast_to(R, zone.F.shape), rtol=0, atol=1e-14)
     assert np.abs(zone.P).max() < 1e-13 * E_CONCRETE
     assert np.abs(f).max() < 1e-13 * E_CONCRETE * H**2
@@ -162,13 +162,13 @@ def test_hourglass_mode_has_zero_energy_without_control_and_is_restored_with_it(
     f = np.zeros_like(X)
 
     free = FEZone.build(X, conn, "hex8_reduced", mat, None, 0.0)
-    free.internal_forces(u, 1e-9, f)
+    free.internal_forces(u, None, 1e-9, f)
     np.testing.assert_allclose(free.F[0], np.eye(3), rtol=0, atol=1e-15)
     assert free.strain_energy() == pytest.approx(0.0, abs=1e-30)
     assert np.abs(f).max() < 1e-12 * E_CONCRETE * H * d
 
     ctl = FEZone.build(X, conn, "hex8_reduced", mat, None, 0.05)
-    ctl.internal_forces(u, 1e-9, f)
+    ctl.internal_forces(u, None, 1e-9, f)
     kappa = ctl.hg_kappa[0]
     lam, mu = mat.lame
     assert kappa == pytest.approx(0.05 * (lam + 2 * mu) * 1.5 * H, rel=1e-12)
@@ -192,7 +192,7 @@ def _run_global_hourglass_mode(hourglass, n_steps):
     v[:, 0] = v0 * sign
     a = np.zeros_like(X)
     f = np.zeros_like(X)
-    dt = 0.5 * zone.stable_dt()
+    dt = 0.5 * zone.stable_dt(None, None)
     amp, energy = [], []
     e_n = 0.0
     for _ in range(n_steps):
@@ -201,7 +201,7 @@ def _run_global_hourglass_mode(hourglass, n_steps):
         if amp:  # leapfrog kinetic energy at t_n with the stored energy at u_n
             energy.append(0.5 * np.sum(m[:, None] * v_old * v) + e_n)
         u += dt * v
-        zone.internal_forces(u, dt, f)
+        zone.internal_forces(u, None, dt, f)
         e_n = zone.strain_energy() + zone.hourglass_energy()
         a[:] = -f / m[:, None]
         amp.append(u[:, 0] * sign)
@@ -236,7 +236,7 @@ def test_internal_forces_sum_to_zero_for_any_displacement(element):
     zone = FEZone.build(X, conn, element, concrete(), None, 0.05)
     u = np.random.default_rng(3).normal(scale=0.03 * H, size=X.shape)
     f = np.zeros_like(X)
-    zone.internal_forces(u, 1e-9, f)
+    zone.internal_forces(u, None, 1e-9, f)
     assert np.abs(f.sum(axis=0)).max() < 1e-13 * np.abs(f).sum()
 
 
@@ -258,8 +258,8 @@ def test_lumped_mass_sums_to_weighted_rho_v_and_weights_scale_everything():
         one = FEZone.build(X, conn, element, mat, None, 0.05)
         quarter = FEZone.build(X, conn, element, mat, np.full(ne, 0.25), 0.05)
         f1, fq = np.zeros_like(X), np.zeros_like(X)
-        one.internal_forces(u, 1e-9, f1)
-        quarter.internal_forces(u, 1e-9, fq)
+        one.internal_forces(u, None, 1e-9, f1)
+        quarter.internal_forces(u, None, 1e-9, fq)
         np.testing.assert_array_equal(fq, 0.25 * f1)
         np.testing.assert_array_equal(quarter.lumped_mass(), 0.25 * one.lumped_mass())
         assert quarter.strain_energy() == 0.25 * one.strain_energy()
@@ -282,7 +282,7 @@ def test_results_are_bit_identical_with_one_and_two_threads_and_serial_kernels(e
             numba.set_num_threads(threads)
             zone = zones[par]
             f = np.zeros_like(X)
-            zone.internal_forces(u, 1e-9, f)
+            zone.internal_forces(u, None, 1e-9, f)
             out.append((f, zone.P.copy(), zone.strain_energy(), zone.hourglass_energy()))
     finally:
         numba.set_num_threads(before)
@@ -300,11 +300,11 @@ def test_stable_dt_of_unit_cubes_is_edge_over_wave_speed_and_critical_for_zero_p
     X, conn = box_mesh([0, 0, 0], [3 * H, 2 * H, 2 * H], [3, 2, 2])
     zone = FEZone.build(X, conn, element, mat, None, 0.05)
     np.testing.assert_allclose(zone.char_length, H, rtol=1e-14)
-    assert zone.stable_dt() == pytest.approx(H / mat.dilatational_wave_speed, rel=1e-14)
+    assert zone.stable_dt(None, None) == pytest.approx(H / mat.dilatational_wave_speed, rel=1e-14)
     Km = linear_stiffness(zone)
     s = 1.0 / np.sqrt(np.repeat(zone.lumped_mass(), 3))
     omega_max = np.sqrt(sla.eigvalsh(s[:, None] * Km * s[None, :]).max())
-    assert 2.0 / omega_max == pytest.approx(zone.stable_dt(), rel=1e-7)
+    assert 2.0 / omega_max == pytest.approx(zone.stable_dt(None, None), rel=1e-7)
 
 
 @pytest.mark.parametrize("element", ELEMENTS)
@@ -316,7 +316,7 @@ def test_element_stress_is_cauchy_stress_of_a_uniaxial_stretch(element):
     s = 1.1
     u = np.zeros_like(X)
     u[:, 0] = (s - 1.0) * X[:, 0]
-    zone.internal_forces(u, 1e-9, np.zeros_like(X))
+    zone.internal_forces(u, None, 1e-9, np.zeros_like(X))
     e11 = 0.5 * (s * s - 1.0)
     S11 = (lam + 2 * mu) * e11
     S22 = lam * e11
@@ -332,7 +332,7 @@ def test_min_det_F_reports_the_compressed_element(element):
     zone = FEZone.build(X, conn, element, concrete(), None, 0.05)
     u = np.zeros_like(X)
     u[np.isclose(X[:, 0], 2 * H), 0] = -0.7 * H  # element 1 shortens to 0.3 H (J = 0.3)
-    zone.internal_forces(u, 1e-9, np.zeros_like(X))
+    zone.internal_forces(u, None, 1e-9, np.zeros_like(X))
     J, e = zone.min_det_F()
     assert e == 1 and J == pytest.approx(0.3, rel=1e-12)
 
@@ -367,8 +367,8 @@ def _cantilever_tip_deflection(hourglass, cells=(18, 3, 3)):
         for comp in range(3):
             u = np.zeros_like(X)
             u[sel, comp] = eps
-            zone.internal_forces(u, 0.0, fp)
-            zone.internal_forces(-u, 0.0, fm)
+            zone.internal_forces(u, None, 0.0, fp)
+            zone.internal_forces(-u, None, 0.0, fm)
             d = (fp - fm) / (2 * eps)
             for off in offsets:
                 t = ijk[sel] + off

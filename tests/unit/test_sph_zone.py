@@ -12,7 +12,8 @@ from numba import njit, prange
 from arlequin.materials import build_material
 from arlequin.materials.base import Material
 from arlequin.sph.particles import lattice_points
-from arlequin.sph.zone import SPHError, SPHZone, lattice_dispersion
+from arlequin.sph.spectrum import lattice_dispersion
+from arlequin.sph.zone import SPHError, SPHZone
 
 S = 1e-3  # spacing (m)
 E, NU, RHO = 30e9, 0.22, 2300.0
@@ -265,7 +266,7 @@ def test_variational_hourglass_control_conserves_energy():
     rng = np.random.default_rng(11)
     v = rng.normal(scale=10.0, size=(zone.n_particles, 3))
     u = np.zeros_like(v)
-    dt = 0.9 * zone.stable_dt(v)
+    dt = 0.9 * zone.stable_dt(u, v)
     en, _ = leapfrog(zone, u, v, dt, 300)
     assert np.abs(en - en[0]).max() < 1e-12 * en[0]
     assert zone.hourglass_energy() > 0.1 * en[0]  # the penalty really exchanges energy
@@ -279,7 +280,7 @@ def test_hourglass_control_bounds_the_drift_of_a_checkerboard_velocity():
         p = checkerboard(zone)
         centre = np.all((lattice_index(zone) >= 4) & (lattice_index(zone) <= 5), axis=1)
         v = v0 * p[:, None] * np.array([1.0, 0.0, 0.0])
-        dt = 0.9 * block(hourglass=1.0).stable_dt(v)
+        dt = 0.9 * block(hourglass=1.0).stable_dt(None, v)
         hist = []
         leapfrog(zone, np.zeros_like(v), v, dt, 12,
                  record=lambda uu, p=p, centre=centre, hist=hist: hist.append(np.mean(p[centre] * uu[centre, 0])))  # fmt: skip
@@ -318,7 +319,7 @@ def test_stable_dt_is_the_measured_central_difference_limit():
     zone = block(shape=(7, 5, 9), hourglass=1.0)
     rng = np.random.default_rng(5)
     v = rng.normal(scale=1e-6, size=(zone.n_particles, 3))
-    dt = zone.stable_dt(np.zeros_like(v))
+    dt = zone.stable_dt(None, np.zeros_like(v))
     assert abs(dt - zone.dt_factor * zone.h / zone.sound_speed) < 1e-15
     growth = {}
     for safety in (0.98, 1.03):
@@ -334,9 +335,9 @@ def test_viscosity_and_speed_lower_the_stable_step():
     zone = block(viscosity=(0.06, 1.5))
     zone0 = block(viscosity=(0.0, 0.0))
     v = np.zeros((zone.n_particles, 3))
-    assert zone.stable_dt(v) < zone0.stable_dt(v)
+    assert zone.stable_dt(None, v) < zone0.stable_dt(None, v)
     v[0, 0] = 300.0
-    assert zone.stable_dt(v) < zone.stable_dt(0 * v) * zone.sound_speed / (zone.sound_speed + 300)
+    assert zone.stable_dt(None, v) < zone.stable_dt(None, 0 * v) * zone.sound_speed / (zone.sound_speed + 300)
 
 
 # ------------------------------------------------------------------------ errors, fracture

@@ -14,6 +14,7 @@ import pytest
 from arlequin.deck import DeckError, load_deck_text
 from arlequin.model.builder import build_model
 from arlequin.stepping.solver import run
+from arlequin.stepping.subcycling import SubcycledFE
 
 DECK = """
 materials:
@@ -79,8 +80,8 @@ def test_subcycling_with_ratio_one_reproduces_the_single_step_run_bitwise():
         run(model, obs)
         runs.append((model, obs))
     (m0, o0), (m1, o1) = runs
-    assert m1.substeps == 1 and m1.zones[0].subcycle is not None
-    assert m1.zones[0].subcycle.small.size > 0 and m1.n_steps == m0.n_steps
+    assert m1.substeps == 1 and isinstance(m1.zones[0].physics, SubcycledFE)
+    assert m1.zones[0].physics.subcycle.small.size > 0 and m1.n_steps == m0.n_steps
     assert o0.steps == o1.steps
     np.testing.assert_array_equal(o0.array(), o1.array())
     for z0, z1 in zip(m0.zones, m1.zones):
@@ -94,8 +95,8 @@ def test_partition_puts_overlap_buffer_and_prescribed_nodes_on_the_small_step():
     model = _model(3, True, extra=extra)
     assert model.substeps == 2
     z = model.zones[0]
-    sc = z.subcycle
-    conn = z.physics.conn
+    sc = z.physics.subcycle
+    conn = z.physics.fe.conn
     assert np.intersect1d(sc.small, sc.large).size == 0 and sc.small.size + sc.large.size == z.n
     x = np.round(z.X[:, 0] * 1e3, 9)
     # overlap nodes (x = 23..25 mm), the buffer layer (x = 22 mm) and the prescribed end (x = 0)
@@ -115,15 +116,16 @@ def test_partition_puts_overlap_buffer_and_prescribed_nodes_on_the_small_step():
 def test_small_step_elements_give_the_whole_internal_force_on_small_nodes_bitwise():
     model = _model(3, True)
     z = model.zones[0]
+    sc = z.physics.subcycle
     rng = np.random.default_rng(0)
     u = 1e-6 * rng.standard_normal((z.n, 3))
     full = np.zeros((z.n, 3))
-    z.physics.internal_forces(u, 1e-8, full)
+    z.physics.fe.internal_forces(u, None, 1e-8, full)
     small = np.full((z.n, 3), np.nan)
-    z.subcycle.internal_forces(u, 1e-8, small)
-    np.testing.assert_array_equal(small[z.subcycle.small], full[z.subcycle.small])
+    sc.internal_forces(u, 1e-8, small)
+    np.testing.assert_array_equal(small[sc.small], full[sc.small])
     # the E_small impulse acts on E_small's nodes only and sums to zero over them (momentum)
-    interior = np.setdiff1d(z.subcycle.large, z.subcycle.sub_nodes)
+    interior = np.setdiff1d(sc.large, sc.sub_nodes)
     assert interior.size > 0 and np.all(small[interior] == 0.0)
     assert np.abs(small.sum(axis=0)).max() <= 1e-12 * np.abs(small).sum(axis=0).max()
 
@@ -132,15 +134,16 @@ def test_coarse_kick_force_is_small_plus_m_times_large():
     # f_kick = f_small + m f_large with f_large = f_full - f_small: the S rows are f_small exactly
     model = _model(4, True)  # m = 3
     z, m = model.zones[0], model.substeps
+    sc = z.physics.subcycle
     rng = np.random.default_rng(1)
     u = 1e-6 * rng.standard_normal((z.n, 3))
     full = np.zeros((z.n, 3))
-    z.physics.internal_forces(u, 1e-8, full)
+    z.physics.fe.internal_forces(u, None, 1e-8, full)
     small = np.zeros((z.n, 3))
-    z.subcycle.internal_forces(u, 1e-8, small)
+    sc.internal_forces(u, 1e-8, small)
     kick = full.copy()
-    z.subcycle.coarse_forces(u, 1e-8, kick)
-    np.testing.assert_array_equal(kick[z.subcycle.small], small[z.subcycle.small])
+    sc.coarse_forces(u, 1e-8, kick)
+    np.testing.assert_array_equal(kick[sc.small], small[sc.small])
     np.testing.assert_allclose(kick, small + m * (full - small), rtol=0, atol=1e-12 * np.abs(full).max())
 
 
@@ -150,7 +153,7 @@ def test_large_step_nodes_hold_their_velocity_between_coarse_times_and_move_line
     assert m == 3
     z = model.zones[0]
     # the L nodes of E_large only (those on E_small also get its fine impulses)
-    large = np.setdiff1d(z.subcycle.large, z.subcycle.sub_nodes)
+    large = np.setdiff1d(z.physics.subcycle.large, z.physics.subcycle.sub_nodes)
 
     class Fine:
         def __init__(self):

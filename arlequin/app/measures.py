@@ -1,0 +1,97 @@
+"""The figures a finished run reports, read off its model and its recorder.
+
+Extrema rows (``extrema.csv``), crater figures (``crater.csv``), and the rigid-body and contact
+blocks of ``summary.json``: the glue between the deck's ``output:`` requests, the end-of-run
+state and the measures of :mod:`arlequin.analysis`. Also the check, before a run, that an
+``output.crater`` face plane touches the target. No stepping and no file writing here.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from arlequin.analysis.crater import depth_below_face, measure_crater
+from arlequin.analysis.extrema import find_extrema
+from arlequin.deck import DeckError
+
+
+def check_crater_face(deck, model) -> None:
+    """Refuse an ``output.crater.face`` plane with no target particle within its band."""
+    spec = deck.output.crater
+    target = next(z for z in model.zones if z.name == spec.target)
+    plane = spec.face.plane
+    band = spec.face.tolerance or target.physics.spacing
+    if not np.any(np.abs(depth_below_face(target.X, plane.index, plane.position, 1)) <= band):
+        raise DeckError([deck.issue("output.crater.face", plane.position,
+                                    f"no particle of {spec.target} lies within {band:.4g} m of this plane "
+                                    "(the struck face, reference configuration)")])
+
+
+def extrema_rows(deck, model, times: np.ndarray, values: np.ndarray) -> list[dict]:
+    """Rows of ``extrema.csv``: the first ``output.extrema`` count extrema of each listed probe
+    in the probe history ``times`` (m,), ``values`` (m, n_probes)."""
+    rows = []
+    counts = {e.probe: e.count for e in deck.output.extrema}
+    for j, p in enumerate(model.probes):
+        if p.name in counts and times.size:
+            for ex in find_extrema(times, values[:, j], counts[p.name]):
+                rows.append({"probe": p.name, "n": ex.n, "kind": ex.kind, "time": ex.time, "value": ex.value})
+    return rows
+
+
+def crater_figures(spec, model, recorder):
+    """The crater measures (arlequin/analysis/crater.py) of a finished run for ``output.crater`` ``spec``.
+
+    The face is ``spec.face.plane`` (reference configuration); its outward normal points away
+    from the target's particle centroid. The deepest nose-tip position along that normal comes
+    from the recorder's per-component extremes of the tip displacement (exact for a translating
+    body). The velocity is v^n = v^{n-1/2} + dt/2 a^n along the nose axis.
+    """
+    zones = {z.name: z for z in model.zones}
+    target, body = zones[spec.target], zones[spec.projectile]
+    plane = spec.face.plane
+    k, c = plane.index, plane.position
+    outward = -1 if float(np.mean(target.X[:, k])) > c else 1
+    if outward == 1:
+        tip = body.X[0, k] + recorder.rigid_u_min.get(body.name, body.u[0])[k]
+    else:
+        tip = body.X[0, k] + recorder.rigid_u_max.get(body.name, body.u[0])[k]
+    v = body.v[0] + 0.5 * model.dt * body.a[0]
+    sph = target.physics
+    return measure_crater(
+        target.X, target.u, sph.damage(), sph.spacing, k, c, outward, float(tip),
+        float(v @ body.physics.axis), spec.damage_threshold, spec.face.tolerance,
+    )
+
+
+def crater_row(spec, model, recorder) -> dict:
+    """The crater figures as the ``crater.csv`` row and the summary block, with their method."""
+    figures = crater_figures(spec, model, recorder)
+    return {**figures.as_dict(), "method": figures.method()}
+
+
+def rigid_summary(model, recorder) -> dict:
+    """Each rigid body at the end of the run: velocity v^n (m/s), tip displacement (m) and the
+    tip's advance along its nose direction (m, final and deepest), with the body's modelled mass."""
+    out = {}
+    for z in model.zones:
+        if z.kind != "rigid":
+            continue
+        v = z.v[0] + 0.5 * model.dt * z.a[0]
+        axis = z.physics.axis
+        out[z.name] = {
+            "mass": float(z.mass[0]), "full_mass": z.physics.full_mass,
+            "final_velocity": [float(c) for c in v], "final_speed": float(np.linalg.norm(v)),
+            "final_velocity_along_axis": float(v @ axis),
+            "tip_displacement": [float(c) for c in z.u[0]],
+            "tip_advance": float(z.u[0] @ axis),
+            "max_tip_advance": recorder.rigid_depth.get(z.name, float(z.u[0] @ axis)),
+        }
+    return out
+
+
+def contact_summary(model) -> list[dict]:
+    """Each penalty contact at the end of the run: peak force (N), final energy (J), and the
+    particles still penetrating."""
+    return [{"name": c.name, "peak_force": c.peak_force, "final_energy": c.energy,
+             "final_penetrating_particles": c.count} for c in model.contacts]

@@ -1,0 +1,74 @@
+"""Deck regions and selections resolved to geometry objects and index masks.
+
+Regions (``RegionSpec``) are volumes: an SPH part's extent, an overlap. Selections
+(``SelectionSpec``) pick points of a zone in the reference configuration: a plane (within a
+tolerance, by default half the zone's spacing: the points of one lattice or node plane), a box,
+sphere or cylinder, or a node set of a mesh file.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from arlequin.fe.mesh import read_mesh
+from arlequin.model import geometry
+
+
+def vector(values) -> np.ndarray:
+    """A float64 array from a deck vector (tuple of SI floats)."""
+    return np.asarray([float(v) for v in values], dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class MeshRegion:
+    """The volume of a hexahedral mesh file."""
+
+    X: np.ndarray
+    conn: np.ndarray
+
+    def contains(self, p):
+        e, _ = geometry.point_in_hexahedra(p, self.X, self.conn)
+        return e >= 0
+
+    def bounds(self):
+        return self.X.min(axis=0), self.X.max(axis=0)
+
+
+def _shape(spec, kind: str):
+    if kind == "box":
+        return geometry.Box(vector(spec.box.min), vector(spec.box.max))
+    if kind == "sphere":
+        return geometry.Sphere(vector(spec.sphere.centre), float(spec.sphere.radius))
+    c = spec.cylinder
+    return geometry.Cylinder(vector(c.centre), vector(c.axis), float(c.radius), float(c.length))
+
+
+def region(spec, base_dir: Path | None = None):
+    """A geometry region (with ``contains`` and ``bounds``) from a deck ``RegionSpec``."""
+    if spec.kind == "mesh":
+        X, conn, _ = read_mesh(str(spec.mesh) if base_dir is None else str(base_dir / spec.mesh))
+        return MeshRegion(X, conn)
+    return _shape(spec, spec.kind)
+
+
+def selection_mask(spec, X: np.ndarray, spacing: float, node_sets: dict) -> np.ndarray:
+    """Boolean mask (n,) of the points X (n, 3) of one zone picked by a deck ``SelectionSpec``."""
+    kind = spec.kind
+    if kind == "plane":
+        tol = 0.5 * spacing if spec.tolerance is None else float(spec.tolerance)
+        return geometry.Plane(spec.plane.index, float(spec.plane.position), tol).contains(X)
+    if kind == "set":
+        mask = np.zeros(X.shape[0], dtype=bool)
+        ids = node_sets.get(spec.set)
+        if ids is not None:
+            mask[ids] = True
+        return mask
+    return _shape(spec, kind).contains(X)
+
+
+def selected(spec, zone) -> np.ndarray:
+    """Indices (k,) int64 of the points of ``zone`` (a ZoneState) picked by ``spec``."""
+    return np.nonzero(selection_mask(spec, zone.X, zone.spacing, zone.node_sets))[0]

@@ -1,0 +1,74 @@
+"""The one interface every zone's physics answers: FE, SPH, rigid body, subcycled FE.
+
+The solver, the recorder and the writers call these methods and never ask a zone its kind.
+A new kind of zone (another element family, a peridynamic zone) is one module whose class
+implements :class:`ZonePhysics`, plus one line in the builder's registry
+(``arlequin.model.zones.ZONE_BUILDERS``).
+
+State arrays (displacements, velocities, accelerations, masses, fixities) are not the
+physics': they live in :class:`arlequin.model.state.ZoneState`, one struct of arrays per zone,
+so that the central-difference kernels treat every zone alike.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+
+@runtime_checkable
+class ZonePhysics(Protocol):
+    """What a zone's physics provides to the time loop and to the outputs (n points: nodes,
+    particles or a body's reference point; SI units).
+
+    Attributes
+    ----------
+    point_name : str
+        What one point of the zone is called in messages: "node", "particle" or "body".
+    """
+
+    point_name: str
+
+    # ------------------------------------------------------------------ per step
+    def internal_forces(self, u: np.ndarray, v: np.ndarray, dt: float, f_int: np.ndarray) -> None:
+        """Resisting forces f_int (n, 3) (N) at displacements u (n, 3) (m) and velocities
+        v (n, 3) (m/s) (v^{n+1/2} inside the step, v^{-1/2} before the first), with the step
+        dt (s) for rate-dependent materials, so that a = (F_ext - f_int) / m. Overwrites f_int."""
+
+    def kick_external(self, f_ext: np.ndarray) -> None:
+        """Adjust the external forces f_ext (n, 3) (N) of the step just evaluated to the force the
+        kick uses (identity for every zone but a subcycled one)."""
+
+    def viscous_forces(self) -> np.ndarray | None:
+        """The dissipative part (n, 3) (N) of the last f_int, whose work is the ``viscous``
+        energy column, or None when the zone has none."""
+
+    def health(self) -> str | None:
+        """None, or what is broken after the last internal_forces call (an inverted element),
+        for the instability diagnosis."""
+
+    def stable_dt(self, u: np.ndarray, v: np.ndarray) -> float:
+        """Central-difference stable step (s) at the state (u, v), before the deck's safety
+        factor; inf for a zone that does not limit the step."""
+
+    # ------------------------------------------------------------------ energies (J)
+    def strain_energy(self) -> float:
+        """Stored (weighted) strain energy at the last internal_forces call."""
+
+    def hourglass_energy(self) -> float:
+        """Stored hourglass-control energy at the last internal_forces call."""
+
+    def damage_dissipation(self) -> float:
+        """Energy dissipated by the material so far."""
+
+    # ------------------------------------------------------------------ outputs
+    def field_mesh(self) -> tuple[str, np.ndarray | None]:
+        """("hexahedron", conn (ne, 8) int32) or ("points", None): the cells of the fields."""
+
+    def field(self, name: str) -> tuple[str, np.ndarray] | None:
+        """("cell" | "node", array) of a material field the zone holds: "stress" ((m, 6) Cauchy
+        stress, Pa, order xx yy zz xy yz xz), "damage" ((m,) D); None if it has no such field."""
+
+    def sizes(self) -> dict[str, int]:
+        """Counts for summary.json and validate, e.g. {"nodes": .., "elements": ..}."""

@@ -1,0 +1,197 @@
+"""Stages "geometry" and "zones" of the builder, and the registry of zone kinds.
+
+A deck part's ``kind`` names a :class:`ZoneKind`: how its points are laid out (``geometry``),
+how its physics and state arrays are built (``build``) and how a point probe reads it
+(``point_probe``). Adding a kind of zone is one module implementing
+:class:`arlequin.model.zone.ZonePhysics` plus one line in :data:`ZONE_KINDS`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from arlequin.contact.rigid import RigidBody
+from arlequin.coupling.mls import mls_shape_functions
+from arlequin.deck import DeckError
+from arlequin.deck.errors import NO_VALUE
+from arlequin.fe.hex8 import shape_functions
+from arlequin.fe.kernels import lumped_masses
+from arlequin.fe.mesh import box_mesh, read_mesh
+from arlequin.fe.zone import FEZone
+from arlequin.model import geometry, selections
+from arlequin.model.state import ZoneState
+from arlequin.sph.particles import lattice_points
+from arlequin.sph.zone import SPHZone
+
+
+@dataclass
+class PartGeometry:
+    """Where a part's points are, before any physics.
+
+    X (n, 3) m reference positions; conn (ne, 8) int32 for a mesh (else None); sets: named node
+    sets of a mesh file; spacing (m): smallest element edge or particle spacing; region: the
+    SPH part's volume (else None).
+    """
+
+    X: np.ndarray
+    spacing: float
+    conn: np.ndarray | None = None
+    sets: dict = field(default_factory=dict)
+    region: object = None
+
+
+def _min_edge(X: np.ndarray, conn: np.ndarray) -> float:
+    edges = [(0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4), (0, 4), (1, 5), (2, 6), (3, 7)]
+    d = [np.linalg.norm(X[conn[:, i]] - X[conn[:, j]], axis=1) for i, j in edges]
+    return float(np.min(d))
+
+
+# ----------------------------------------------------------------------------- fe
+def fe_geometry(name, part, deck, problems) -> PartGeometry:
+    """Nodes and hexahedra of a box mesh or a mesh file (scaled to metres)."""
+    box = part.mesh.box
+    if box is not None:
+        X, conn = box_mesh(selections.vector(box.min), selections.vector(box.max), [int(c) for c in box.cells])
+        sets = {}
+    else:
+        X, conn, sets = read_mesh(str(deck.base_dir / part.mesh.file), float(part.mesh.scale))
+    return PartGeometry(X=X, spacing=_min_edge(X, conn), conn=conn, sets=sets)
+
+
+def fe_zone(name, part, deck, materials, geom: PartGeometry, weight) -> ZoneState:
+    """An FE zone: element weights alpha_e, weighted lumped masses, Arlequin point weights."""
+    material = materials[part.material]
+    phys = FEZone.build(geom.X, geom.conn, part.element, material, weight, float(part.hourglass))
+    mass = phys.lumped_mass()
+    full = lumped_masses(geom.X, geom.conn, np.full(geom.conn.shape[0], material.density), geom.X.shape[0])
+    return ZoneState.at_rest(name, "fe", phys, geom.X, mass, mass / full, geom.spacing, geom.sets)
+
+
+def fe_point_probe(part, zone, geom: PartGeometry, point, named: bool):
+    """The element holding ``point`` (1, 3) and its shape functions, or None."""
+    e, xi = geometry.point_in_hexahedra(point, geom.X, geom.conn)
+    if e[0] < 0:
+        return None
+    return geom.conn[e[0]].astype(np.int64), shape_functions(xi)[0]
+
+
+# ----------------------------------------------------------------------------- sph
+def sph_geometry(name, part, deck, problems) -> PartGeometry:
+    """The particles of a cubic lattice of the part's spacing inside its region."""
+    reg = selections.region(part.region, deck.base_dir)
+    lo, hi = reg.bounds()
+    try:
+        P = lattice_points(lo, hi, float(part.spacing))
+    except ValueError:  # the region is thinner than one spacing
+        P = np.zeros((0, 3))
+    P = P[reg.contains(P)] if P.size else P
+    if P.shape[0] == 0:
+        problems.append(deck.issue(f"parts.{name}.region", NO_VALUE,
+                                   f"holds no particle at spacing {float(part.spacing):g} m"))
+    return PartGeometry(X=P, spacing=float(part.spacing), region=reg)
+
+
+def smoothing_length(part) -> float:
+    """h = smoothing x spacing (m) of an SPH part."""
+    return float(part.smoothing) * float(part.spacing)
+
+
+def sph_zone(name, part, deck, materials, geom: PartGeometry, weight) -> ZoneState:
+    """An SPH zone: particle volumes s^3, neighbours, corrections, Arlequin weights."""
+    material = materials[part.material]
+    n = geom.X.shape[0]
+    vol = np.full(n, float(part.spacing) ** 3)
+    visc = (float(part.viscosity.linear), float(part.viscosity.quadratic))
+    try:
+        phys = SPHZone.build(geom.X, vol, smoothing_length(part), part.kernel, material, weight,
+                             float(part.hourglass), visc)
+    except ValueError as err:
+        raise DeckError([deck.issue(f"parts.{name}", NO_VALUE, str(err))]) from None
+    mass = phys.mass
+    return ZoneState.at_rest(name, "sph", phys, geom.X, mass, mass / (material.density * vol), geom.spacing)
+
+
+def sph_point_probe(part, zone, geom: PartGeometry, point, named: bool):
+    """The first-order MLS interpolation of particle values at ``point``, or None outside."""
+    if not geom.region.contains(point)[0]:
+        return None
+    M = mls_shape_functions(point, zone.X, smoothing_length(part), part.kernel).tocsr()
+    return M.indices.astype(np.int64), M.data.copy()
+
+
+# ----------------------------------------------------------------------------- rigid
+def rigid_zone(name, part, deck, materials, geom, weight) -> ZoneState:
+    """A rigid part as a zone of one point, its nose tip (arlequin/contact/rigid.py); its
+    material spec gives the density when the deck gives no mass."""
+    body = RigidBody.from_spec(part, float(deck.materials[part.material].density))
+    zone = ZoneState.at_rest(
+        name, "rigid", body, body.tip0[None, :].copy(), np.array([body.full_mass]), np.ones(1),
+        # selections (e.g. a symmetry plane) pick the tip within half of this
+        1e-6 * body.shape.length,
+    )
+    zone.v[0] = [float(c) for c in part.velocity]
+    return zone
+
+
+def rigid_point_probe(part, zone, geom, point, named: bool):
+    """Translation only: every point of the body moves as its tip. A probe reads the body when
+    it names the part or when its point lies in the body (reference position)."""
+    if named or zone.physics.signed_distance(point)[0][0] <= 0.0:
+        return np.zeros(1, dtype=np.int64), np.ones(1)
+    return None
+
+
+# ----------------------------------------------------------------------------- registry
+@dataclass(frozen=True)
+class ZoneKind:
+    """How a deck part kind becomes a zone.
+
+    geometry(name, part, deck, problems) -> PartGeometry | None (None: no points before physics);
+    build(name, part, deck, materials, geometry, weight) -> ZoneState, with ``materials`` the
+    built materials by name and ``weight`` the Arlequin weight of each element (FE) or particle
+    (SPH) (``weighted`` says which; None for a kind without);
+    point_probe(part, zone, geometry, point (1, 3), named) -> (index, weights) | None.
+    """
+
+    geometry: Callable | None
+    build: Callable
+    point_probe: Callable
+    weighted: str | None  # "elements" | "particles": what the Arlequin weight applies to
+
+
+ZONE_KINDS: dict[str, ZoneKind] = {
+    "fe": ZoneKind(fe_geometry, fe_zone, fe_point_probe, "elements"),
+    "sph": ZoneKind(sph_geometry, sph_zone, sph_point_probe, "particles"),
+    "rigid": ZoneKind(None, rigid_zone, rigid_point_probe, None),
+}
+
+
+def part_geometries(deck) -> dict[str, PartGeometry]:
+    """Stage 1: the points of every part that has them (raises DeckError on an empty part)."""
+    problems = []
+    out = {}
+    for name, part in deck.parts.items():
+        kind = ZONE_KINDS[part.kind]
+        if kind.geometry is not None:
+            out[name] = kind.geometry(name, part, deck, problems)
+    if problems:
+        raise DeckError(problems)
+    return out
+
+
+def unit_weights(geoms: dict[str, PartGeometry], deck) -> dict[str, np.ndarray]:
+    """Weights 1 on every element (FE) or particle (SPH), before the overlaps set theirs."""
+    out = {}
+    for name, g in geoms.items():
+        what = ZONE_KINDS[deck.parts[name].kind].weighted
+        out[name] = np.ones(g.conn.shape[0] if what == "elements" else g.X.shape[0])
+    return out
+
+
+def build_zones(deck, materials: dict, geoms: dict[str, PartGeometry], weights: dict) -> list[ZoneState]:
+    """Stage 3: one zone per part, in deck order."""
+    return [ZONE_KINDS[part.kind].build(name, part, deck, materials, geoms.get(name), weights.get(name))
+            for name, part in deck.parts.items()]
