@@ -8,10 +8,15 @@ from pathlib import Path
 import click
 
 from arlequin import __version__
+from arlequin.app.point import point_cmd
 from arlequin.deck import DeckError, load_deck
 
 EXIT_DECK = 2
 EXIT_UNSTABLE = 3
+#: a result file could not be written (read-only folder, full disk)
+EXIT_OUTPUT = 4
+#: stopped by a signal: 128 + its number, as a shell reports it
+EXIT_SIGNAL = {"SIGINT": 130, "SIGTERM": 143}
 
 
 def _load(deck_path, overrides):
@@ -22,16 +27,37 @@ def _load(deck_path, overrides):
         sys.exit(EXIT_DECK)
 
 
-def _run(deck, out, quiet):
-    """Run ``deck``; ``summary.json`` gets the cost estimate against the measured wall time."""
-    from arlequin.app.estimate import record_cost
-    from arlequin.app.runner import run_deck
+def _run(deck, out, quiet, restart=False, force=False):
+    """Run ``deck``; ``summary.json`` gets the cost estimate against the measured wall time.
+    Exits 2 on a deck, folder or checkpoint refusal, 4 on a file that cannot be written, 130 or
+    143 on SIGINT / SIGTERM (one line on stderr)."""
+    from arlequin.app.estimate import LoadMeter, record_cost
+    from arlequin.app.runner import FolderInUse, run_deck
+    from arlequin.results.tables import OutputError
+    from arlequin.stepping.checkpoint import CheckpointError
 
+    load = LoadMeter()  # the other processes' CPU use over the run, for the estimate's record
     try:
-        return run_deck(deck, Path(out) if out else None, quiet=quiet, after=record_cost)
+        summary = run_deck(deck, Path(out) if out else None, quiet=quiet, log=lambda m: click.echo(m, err=True),
+                           after=lambda *args: record_cost(*args, load=load), restart=restart, replace=force)
     except DeckError as err:
         click.echo(f"error: {deck.path}: the deck is not valid\n{err}", err=True)
         sys.exit(EXIT_DECK)
+    except (CheckpointError, FolderInUse) as err:
+        click.echo(f"error: {err}", err=True)
+        sys.exit(EXIT_DECK)
+    except OutputError as err:
+        click.echo(f"error: the run stopped: {err}", err=True)
+        sys.exit(EXIT_OUTPUT)
+    except KeyboardInterrupt:  # a second Ctrl-C, or one outside the time loop's handlers
+        click.echo("arlequin: interrupted (SIGINT)", err=True)
+        sys.exit(EXIT_SIGNAL["SIGINT"])
+    stopped = summary.get("stopped")
+    if stopped in EXIT_SIGNAL:
+        click.echo(f"arlequin: stopped by {stopped} at step {summary['steps_taken']} of {summary['steps']}"
+                   + ("; go on with --restart" if summary.get("checkpoint") else ""), err=True)
+        sys.exit(EXIT_SIGNAL[stopped])
+    return summary
 
 
 def _print_extrema(summary):
@@ -57,11 +83,14 @@ def main():
 @click.option("-o", "--output", "out", type=click.Path(file_okay=False), help="Result folder (default results/<deck name>).")
 @_set_option
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
-def run_cmd(deck, out, overrides, quiet):
+@click.option("--restart", is_flag=True, help="Resume from the newest checkpoint in the result folder.")
+@click.option("--force", is_flag=True, help="Replace the results of another deck in the result folder.")
+def run_cmd(deck, out, overrides, quiet, restart, force):
     """Run DECK and write its result files."""
     d = _load(deck, overrides)
-    summary = _run(d, out, quiet)
-    click.echo(f"{summary['steps']} steps of dt = {summary['dt']:.4e} s ({summary['safety']:.3g} x stable) "
+    summary = _run(d, out, quiet, restart, force)
+    steps = f"{summary['steps']}" if summary["finished"] else f"unstable after {summary['steps_taken']} of {summary['steps']}"
+    click.echo(f"{steps} steps of dt = {summary['dt']:.4e} s ({summary['safety']:.3g} x stable) "
                f"in {summary['wall_time']:.2f} s -> {summary['_output_dir']}")
     _print_extrema(summary)
     if not summary["finished"]:
@@ -78,8 +107,8 @@ def validate_cmd(deck, overrides, no_estimate, recalibrate):
     """Read and validate DECK; predict its cost: sizes, time step, steps, memory, wall time.
 
     The model is built (and the build timed); the stepping and output time come from a
-    calibration measured once on this machine (about 30 s) and cached per version and thread
-    count (see arlequin.app.calibration).
+    calibration measured once on this machine (about 30 s) and cached per machine, package
+    version and numba thread count.
     """
     import time
 
@@ -87,13 +116,15 @@ def validate_cmd(deck, overrides, no_estimate, recalibrate):
     from arlequin.model.builder import build_model
 
     d = _load(deck, overrides)
+    load = estimate.LoadMeter()  # the other processes' CPU use while this one builds
     t0 = time.perf_counter()
     try:
-        model = build_model(d)
+        with estimate.compile_timer() as compiled:
+            model = build_model(d)
     except DeckError as err:
         click.echo(f"error: {deck}: the deck is not valid\n{err}", err=True)
         sys.exit(EXIT_DECK)
-    build_time = time.perf_counter() - t0
+    build_time = time.perf_counter() - t0 - compiled.seconds  # a run with the cache warm compiles nothing
     sizes = model.sizes()
     click.echo(f"deck {deck}: valid")
     for k, v in sizes.items():
@@ -113,38 +144,45 @@ def validate_cmd(deck, overrides, no_estimate, recalibrate):
                "(state, kernel and coupling arrays, probe history)")
     if feat["frames"]:
         click.echo(f"  fields       {feat['frames']} frames, {8 * feat['frames'] * feat['frame_values'] / 2**20:.1f} MiB")
+    from arlequin.model import resources
+
+    mem, size = resources.estimate(d), resources.size
+    click.echo(f"  peak memory  {size(mem.total)} estimated (largest: {mem.largest().name}, {size(mem.largest().bytes)}), "
+               f"{size(resources.available_memory()[0])} available; fields.h5 {size(mem.fields_disk)} on disk")
     for w in model.warnings:
-        click.echo(f"  warning: {w}")
+        click.echo(f"warning: {w}", err=True)
     if no_estimate:
         return
     path = calibration.calibration_path()
     if recalibrate and path.exists():
         path.unlink()
     cal = calibration.load_calibration(log=lambda m: click.echo(f"  {m}", err=True))
-    est = estimate.predict(d, model, build_time, cal, str(path))
-    click.echo(f"  wall time    {est.wall_time:.3g} s predicted: build {est.build:.3g} s (measured), "
+    est = estimate.predict(d, model, build_time, cal, str(path), load_others=load.others())
+    once = f", less {compiled.seconds:.3g} s of one-time compilation" if compiled.seconds >= 0.05 else ""
+    click.echo(f"  wall time    {est.wall_time:.3g} s predicted: build {est.build:.3g} s (measured{once}), "
                f"stepping {est.loop - est.output:.3g} s ({est.step * 1e3:.3g} ms/step), "
                f"output {est.output:.3g} s")
     click.echo(f"               {est.wall_time_at_load:.3g} s at the present load ({est.load_others:.2g} "
-               f"cores busy of {est.cpu_count})")
+               f"of {est.cpu_count} cores busy with other processes)")
     click.echo(f"               one run in a fresh process, {cal.threads} numba thread(s); "
                f"calibration {path}")
 
 
 @main.command("check")
 @click.argument("deck", type=click.Path(exists=True, dir_okay=False))
-@click.option("-o", "--output", "out", type=click.Path(file_okay=False))
+@click.option("-o", "--output", "out", type=click.Path(file_okay=False), help="Result folder (default results/<deck name>).")
 @_set_option
-@click.option("-q", "--quiet", is_flag=True)
-def check_cmd(deck, out, overrides, quiet):
-    """Run DECK and compare it with its ``reference:`` section; exit 1 on a miss."""
+@click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
+@click.option("--force", is_flag=True, help="Replace the results of another deck in the result folder.")
+def check_cmd(deck, out, overrides, quiet, force):
+    """Run DECK and compare it with its reference: section; exit 1 on a miss."""
     from arlequin.analysis.reference import compare_crater_reference, compare_reference
 
     d = _load(deck, overrides)
     if d.reference is None:
         click.echo(f"error: {deck} has no reference: section", err=True)
         sys.exit(EXIT_DECK)
-    summary = _run(d, out, quiet)
+    summary = _run(d, out, quiet, force=force)
     rows = compare_reference(d, summary["extrema"])
     if rows:
         click.echo(f"{'probe':<12}{'n':>3}{'ref time':>14}{'time':>14}{'err':>9}{'ref value':>12}{'value':>12}{'err':>9}  ok")
@@ -190,7 +228,7 @@ def sweep_cmd(deck, vary, jobs, out, scheduler, threads, timeout, no_plot, overr
     (sweep.csv: varied values, status, error against reference:, wall time, steps, sizes,
     extrema) and a plot of error against wall time (sweep.png). Finished runs of an earlier
     identical sweep are reused; a failed run is a row with its diagnosis."""
-    from arlequin.app.sweep import parse_vary, sweep
+    from arlequin.app.sweep import SweepLocked, parse_vary, sweep
 
     _load(deck, overrides)  # a bad base deck is refused before any run starts
     try:
@@ -199,13 +237,19 @@ def sweep_cmd(deck, vary, jobs, out, scheduler, threads, timeout, no_plot, overr
         click.echo(f"error: {err}", err=True)
         sys.exit(EXIT_DECK)
     out = out or str(Path("results") / (Path(deck).stem + "_sweep"))
-    table = sweep(deck, list(vary), out, jobs=jobs, base_overrides=list(overrides), scheduler=scheduler,
-                  threads=threads, timeout=timeout, plot=not no_plot, log=click.echo)
+    try:
+        table = sweep(deck, list(vary), out, jobs=jobs, base_overrides=list(overrides), scheduler=scheduler,
+                      threads=threads, timeout=timeout, plot=not no_plot, log=click.echo)
+    except SweepLocked as err:  # one sweep per folder (docs/deck.md)
+        click.echo(f"error: {err}", err=True)
+        sys.exit(EXIT_DECK)
     click.echo(f"table: {table}")
     png = Path(table).with_name("sweep.png")
     if png.exists() and not no_plot:
         click.echo(f"plot: {png}")
 
+
+main.add_command(point_cmd)
 
 if __name__ == "__main__":
     main()

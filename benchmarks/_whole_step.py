@@ -18,14 +18,15 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 
 
-def whole_step(deck: str, threads: int, runs: int, per: str) -> tuple[float, float, float, dict]:
+def whole_step(deck: str, threads: int, runs: int, per: str, overrides=()) -> tuple[float, float, float, dict]:
     """(median, min, max) microseconds per ``per`` ("elements" | "particles") and step, and the
     last run's phases (s per step), over ``runs`` runs of ``deck`` with ``threads`` numba threads."""
     times, phases = [], {}
     env = {**os.environ, "NUMBA_NUM_THREADS": str(threads)}
     for _ in range(runs + 1):  # run 0 loads the numba cache
         with tempfile.TemporaryDirectory() as out:
-            subprocess.run([sys.executable, "-m", "arlequin", "run", str(HERE / "decks" / deck), "-o", out, "-q"],
+            sets = [a for o in overrides for a in ("--set", o)]
+            subprocess.run([sys.executable, "-m", "arlequin", "run", str(HERE / "decks" / deck), "-o", out, "-q", *sets],
                            check=True, env=env, stdout=subprocess.DEVNULL)
             s = json.loads((Path(out) / "summary.json").read_text())
         steps = s["steps"]

@@ -5,7 +5,11 @@ A minimal central-difference loop on the zone API (kick, drift, internal forces,
 pulse so that the stresses are not zero. Each figure is the median (and min-max spread) of
 ``--runs`` timed runs of ``--steps`` steps, after a warm-up that compiles the kernels.
 
-    python benchmarks/fe_kernel.py [--cells 100 20 20] [--steps 50] [--runs 7]
+    python benchmarks/fe_kernel.py [--cells 100 20 20] [--steps 50] [--runs 7] [--no-whole-step]
+
+The ``whole step`` rows run benchmarks/decks/fe_box.yaml (the same mesh and pulse, hex8_reduced)
+through ``arlequin run`` in a fresh process: the solver's whole step per element, energy balance
+sampled every 1 us and the centre probe every 0.1 us, beside the kernel loop above.
 
 Targets (METHOD/ARCHITECTURE issue): hex8_reduced <= 0.15 us per element-step on 2 threads,
 hex8_full <= 1 us on 1 thread.
@@ -19,6 +23,7 @@ from types import SimpleNamespace
 
 import numba
 import numpy as np
+from _whole_step import whole_step
 
 from arlequin.fe.mesh import box_mesh
 from arlequin.fe.zone import FEZone
@@ -75,6 +80,10 @@ def bench(element: str, cells, n_steps: int, runs: int, threads: int) -> tuple[f
     return float(np.median(t)), float(t.min()), float(t.max())
 
 
+#: overrides that sample the energy balance and the probe at every step (the deck's default)
+EVERY_STEP = ("output.energy.every=null", "output.probes.0.every=null")
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--cells", type=int, nargs=3, default=[100, 20, 20])
@@ -82,6 +91,9 @@ def main() -> None:
     p.add_argument("--runs", type=int, default=7)
     p.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     p.add_argument("--elements", nargs="+", default=["hex8_reduced", "hex8_full"])
+    p.add_argument("--whole-step", action=argparse.BooleanOptionalAction, default=True,
+                   help="also time the whole step through `arlequin run` (hex8_reduced deck)")
+    p.add_argument("--whole-runs", type=int, default=5)
     args = p.parse_args()
     ne = int(np.prod(args.cells))
     print(f"mesh {args.cells} = {ne} elements, {args.steps} steps x {args.runs} runs")
@@ -92,6 +104,15 @@ def main() -> None:
                 continue
             med, lo, hi = bench(element, args.cells, args.steps, args.runs, th)
             print(f"{element:14s} {th:7d} {med:18.4f} {lo:8.4f} {hi:8.4f}")
+    if args.whole_step and args.cells == [100, 20, 20]:
+        # the same mesh and pulse through `arlequin run` (benchmarks/decks/fe_box.yaml): the
+        # whole step of the solver (kick-drift, forces, accelerations, work, balance, probes)
+        for label, sets in (("outputs every 1 us", ()), ("outputs every step", EVERY_STEP)):
+            for th in args.threads:
+                med, lo, hi, phases = whole_step("fe_box.yaml", th, args.whole_runs, "elements", sets)
+                print(f"{'whole step':14s} {th:7d} {med:18.4f} {lo:8.4f} {hi:8.4f}   (arlequin run "
+                      f"benchmarks/decks/fe_box.yaml, {label}; ms per step: "
+                      + ", ".join(f"{k} {v * 1e3:.3f}" for k, v in phases.items()) + ")")
 
 
 if __name__ == "__main__":

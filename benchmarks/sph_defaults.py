@@ -49,7 +49,7 @@ def stencil_table():
 
 
 def factor(kernel, ratio, c_hg, nu):
-    w_hat, _ = dt_spectrum(kernel, ratio, c_hg, nu)
+    w_hat, _ = dt_spectrum(SPHZone, kernel, ratio, c_hg, nu)
     return float(2.0 / w_hat.max())
 
 

@@ -18,6 +18,7 @@ from types import SimpleNamespace
 
 import numba
 import numpy as np
+from _whole_step import whole_step
 
 from arlequin.materials import build_material
 from arlequin.sph.particles import lattice_points
@@ -54,6 +55,9 @@ def main(argv=None):
     ap.add_argument("--threads", default="1,2")
     ap.add_argument("--smoothing", type=float, default=1.0)
     ap.add_argument("--kernel", default="cubic_spline")
+    ap.add_argument("--whole-step", action=argparse.BooleanOptionalAction, default=True,
+                    help="also time the whole step through `arlequin run` (benchmarks/decks/sph_box.yaml)")
+    ap.add_argument("--whole-runs", type=int, default=5)
     args = ap.parse_args(argv)
     s = 1e-3
     t0 = time.perf_counter()
@@ -87,6 +91,16 @@ def main(argv=None):
         print(f"threads {nt}: {np.median(per):.3f} us per particle-step "
               f"(median of {args.runs} runs of {args.steps} steps; min {per.min():.3f}, "
               f"max {per.max():.3f})")  # fmt: skip
+    if args.whole_step and (args.nx, args.ny, args.nz) == (40, 40, 25) and args.kernel == "cubic_spline":
+        # the same lattice through `arlequin run` (benchmarks/decks/sph_box.yaml): the whole step
+        every_step = ("output.energy.every=null", "output.probes.0.every=null")
+        for label, sets in (("outputs every 1 us", ()), ("outputs every step", every_step)):
+            for nt in [int(t) for t in args.threads.split(",")]:
+                med, lo, hi, phases = whole_step("sph_box.yaml", nt, args.whole_runs, "particles", sets)
+                print(f"threads {nt}: whole step {med:.3f} us per particle-step (arlequin run "
+                      f"benchmarks/decks/sph_box.yaml, {label}, median of {args.whole_runs}; "
+                      f"min {lo:.3f}, max {hi:.3f}; ms per step: "
+                      + ", ".join(f"{k} {v * 1e3:.3f}" for k, v in phases.items()) + ")")
 
 
 if __name__ == "__main__":

@@ -111,10 +111,11 @@ def fe_only():
     from arlequin.deck import load_deck
     from arlequin.model.builder import build_model
     from arlequin.results.recorder import probe_value
+    from arlequin.stepping.solver import Observer
     from arlequin.stepping.solver import run as solve
     from arlequin.stepping.subcycling import Subcycle
 
-    class Obs:
+    class Obs(Observer):
         def __init__(self):
             self.t, self.y, self.e, self.k = [], [], [], []
 

@@ -3,22 +3,34 @@
 :func:`calibrate` measures them: timed micro-runs of the FE, SPH and coupling kernels and of the
 real solver loop (:func:`arlequin.app.runner.run_deck`) on small generated decks, in three fresh
 processes (FE, SPH, mixed) so that ``first_call`` (the numba cache loading of the step kernels
-on the first step of a process) is what ``arlequin run`` pays. Each figure is the fastest of a
-few repeats, so the estimate is for a machine that is not shared.
+on the first step of a process) is what ``arlequin run`` pays; a first throwaway process
+runs the same decks so that numba's cache is warm (compiling is paid once per install, not
+per run). Each figure is the fastest of a few repeats, so the estimate is for a machine that
+is not shared.
 
 The result is cached in ``$XDG_CACHE_HOME/arlequin`` (``~/.cache/arlequin``; override with
-``ARLEQUIN_CACHE_DIR``), one file per package version, file format and numba thread count, and
-measured again when missing or unreadable (about 20 s). Concurrent callers (the runs of a
-sweep) wait for one another on a lock file, so it is measured once.
+``ARLEQUIN_CACHE_DIR``), one file per machine, package build, file format and numba thread
+count (:func:`calibration_path`), and measured again when missing or unreadable (about 20 s):
+
+* the machine is the CPU model, the number of CPUs and a hash of the host name
+  (:func:`machine`), so a home folder shared by several machines keeps one file per machine;
+* the package build is the version and a hash of the package's source files
+  (:func:`source_digest`): an upgrade, a reinstall of other code under the same version number,
+  or an edit in an editable install is another build, whose kernels may cost differently.
+
+Concurrent callers (the runs of a sweep) wait for one another on a lock file, so it is
+measured once.
 """
 
 from __future__ import annotations
 
 import contextlib
 import dataclasses
+import hashlib
 import json
 import math
 import os
+import platform
 import subprocess
 import sys
 import tempfile
@@ -28,24 +40,58 @@ from types import SimpleNamespace
 
 import numpy as np
 
+import arlequin
 from arlequin import __version__
 from arlequin.app.features import frame_values
 
 #: environment variable that turns the estimate off (set in the calibration's own processes)
 NO_COST_ENV = "ARLEQUIN_NO_COST"
 #: environment variable naming the calibration cache folder
-CACHE_ENV = "ARLEQUIN_CACHE_DIR"
+CACHE_ENV = arlequin.CACHE_ENV
 #: format of the calibration file; bump when the model of the cost changes
-FORMAT = 3
+FORMAT = 4
 
 
 # ----------------------------------------------------------------------------- calibration file
 def cache_dir() -> Path:
-    """The per-user cache folder of the calibration files."""
-    if os.environ.get(CACHE_ENV):
-        return Path(os.environ[CACHE_ENV])
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "arlequin"
+    """The per-user cache folder of the calibration files (:func:`arlequin.user_cache_dir`)."""
+    return Path(arlequin.user_cache_dir())
+
+
+def _cpu_model() -> str:
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.split(":")[0].strip() in ("model name", "Model", "cpu model"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def machine() -> dict:
+    """What identifies this machine for the calibration: CPU model, CPU count, host name hash."""
+    host = hashlib.sha256(platform.node().encode()).hexdigest()[:12]
+    return {"cpu": _cpu_model(), "cpus": os.cpu_count() or 1, "host": host}
+
+
+def machine_digest() -> str:
+    """8 hex digits of :func:`machine`."""
+    return hashlib.sha256(json.dumps(machine(), sort_keys=True).encode()).hexdigest()[:8]
+
+
+def source_digest() -> str:
+    """8 hex digits of a hash of every ``.py`` file of the installed package (paths and
+    contents): the build whose kernels the calibration timed."""
+    root = Path(arlequin.__file__).resolve().parent
+    h = hashlib.sha256()
+    for f in sorted(root.rglob("*.py")):
+        h.update(f.relative_to(root).as_posix().encode() + b"\0")
+        try:
+            h.update(f.read_bytes())
+        except OSError:
+            pass
+    return h.hexdigest()[:8]
 
 
 def numba_threads() -> int:
@@ -55,9 +101,10 @@ def numba_threads() -> int:
 
 
 def calibration_path(threads: int | None = None) -> Path:
-    """``calibration-v<version>-f<format>-t<threads>.json`` in :func:`cache_dir`."""
+    """``calibration-v<version>-s<source digest>-f<format>-m<machine digest>-t<threads>.json``
+    in :func:`cache_dir`: another machine, build or thread count finds no file and calibrates."""
     t = numba_threads() if threads is None else int(threads)
-    return cache_dir() / f"calibration-v{__version__}-f{FORMAT}-t{t}.json"
+    return cache_dir() / f"calibration-v{__version__}-s{source_digest()}-f{FORMAT}-m{machine_digest()}-t{t}.json"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -84,6 +131,8 @@ class Calibration:
     close: float  # after the loop: extrema, tables, summary
     first_call: dict  # first-step overhead of a fresh process: {"fe": s, "sph": s, "mixed": s}
     seconds: float = 0.0  # how long the calibration took
+    machine: dict = dataclasses.field(default_factory=dict)  # :func:`machine` where it was measured
+    source: str = ""  # :func:`source_digest` of the build it timed
 
     def to_json(self) -> str:
         return json.dumps({"format": FORMAT, **dataclasses.asdict(self)}, indent=1)
@@ -148,6 +197,10 @@ def calibrate(threads: int | None = None, log=None) -> Calibration:
     threads = numba_threads() if threads is None else int(threads)
     if log:
         log(f"calibrating the cost model for this machine ({threads} thread(s), once, ~20 s)...")
+    # first a throwaway process that runs the first-call decks, so that numba's cache holds
+    # their kernels: a calibration on a cold cache (a fresh install) counted the compilation in
+    # first_call (tens of seconds), which a run with the cache warm never pays
+    _run_probe("warm", threads)
     parts = {k: _run_probe(k, threads) for k in ("fe", "sph", "mixed")}
     fe, sph, mx = parts["fe"], parts["sph"], parts["mixed"]
     # an SPH zone's per-step cost beyond its force kernels: a constant (over the FE-measured
@@ -166,7 +219,7 @@ def calibrate(threads: int | None = None, log=None) -> Calibration:
         cpl=mx["cpl"], cpl_nnz=mx["cpl_nnz"], probe=fe["probe"], frame=fe["frame"],
         frame_value=fe["frame_value"], close=fe["close"],
         first_call={"fe": fe["first_call"], "sph": sph["first_call"], "mixed": mx["first_call"]},
-        seconds=time.perf_counter() - t_start,
+        seconds=time.perf_counter() - t_start, machine=machine(), source=source_digest(),
     )
 
 
@@ -251,7 +304,7 @@ def _loop_warm(text: str, out: Path, repeats: int = 2) -> dict:
 
 def _probe(kind: str) -> dict:
     """One calibration process (run fresh): the unit costs of one zone kind, as a dict."""
-    probes = {"fe": _probe_fe, "sph": _probe_sph, "mixed": _probe_mixed}
+    probes = {"fe": _probe_fe, "sph": _probe_sph, "mixed": _probe_mixed, "warm": _probe_warm}
     if kind not in probes:
         raise ValueError(kind)
     tmp = Path(tempfile.mkdtemp(prefix="arlequin-calibration-"))
@@ -263,13 +316,32 @@ def _probe(kind: str) -> dict:
         shutil.rmtree(tmp, ignore_errors=True)
 
 
+def _first_call_deck(kind: str) -> str:
+    """The small deck whose first run in a fresh process measures ``first_call[kind]``."""
+    if kind == "fe":
+        return _deck_text({"bar": _fe_part([18, 5, 5])})
+    if kind == "sph":
+        return _deck_text({"bar": _sph_part([0, 0, 0], [0.018, 0.005, 0.005], 0.001)})
+    return _deck_text(
+        {"bar_fe": _fe_part([12, 3, 3], length=0.012),
+         "bar_sph": _sph_part([0.010, 0, 0], [0.018, 0.005, 0.005], 0.001)},
+        couplings=[{"parts": ["bar_fe", "bar_sph"], "weights": {"bar_sph": 0.5, "bar_fe": 0.5}}])
+
+
+def _probe_warm(tmp: Path) -> dict:
+    """Run each first-call deck once (numba compiles and caches their kernels); measures nothing."""
+    for kind in ("fe", "sph", "mixed"):
+        _timed_run(_first_call_deck(kind), tmp)
+    return {}
+
+
 def _probe_fe(tmp: Path) -> dict:
     """First call, close, FE kernels per element, the rest of a step per node, probes, frames."""
     from arlequin.deck import load_deck_text
     from arlequin.model.builder import build_model
 
     out: dict = {}
-    small = _deck_text({"bar": _fe_part([18, 5, 5])})
+    small = _first_call_deck("fe")
     first = _timed_run(small, tmp)[0]
     warm = _loop_warm(small, tmp)
     out["first_call"] = max(0.0, first["loop"] - warm["loop"])
@@ -325,7 +397,7 @@ def _probe_sph(tmp: Path) -> dict:
     from arlequin.sph.zone import SPHZone
 
     out: dict = {}
-    small = _deck_text({"bar": _sph_part([0, 0, 0], [0.018, 0.005, 0.005], 0.001)})
+    small = _first_call_deck("sph")
     first = _timed_run(small, tmp)[0]
     out["first_call"] = max(0.0, first["loop"] - _loop_warm(small, tmp)["loop"])
     # the SPH force kernels alone: per particle and pair (h = s and h = 1.6 s), and the
@@ -367,10 +439,7 @@ def _probe_mixed(tmp: Path) -> dict:
     from arlequin.model.builder import build_model
 
     out: dict = {}
-    text = _deck_text(
-        {"bar_fe": _fe_part([12, 3, 3], length=0.012),
-         "bar_sph": _sph_part([0.010, 0, 0], [0.018, 0.005, 0.005], 0.001)},
-        couplings=[{"parts": ["bar_fe", "bar_sph"], "weights": {"bar_sph": 0.5, "bar_fe": 0.5}}])
+    text = _first_call_deck("mixed")
     first = _timed_run(text, tmp)[0]
     warm = _loop_warm(text, tmp)
     out["first_call"] = max(0.0, first["loop"] - warm["loop"])

@@ -25,10 +25,12 @@ measured ratio, to a finished run's ``summary.json``: the command line calls it 
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import os
 import sys
+import time
 from pathlib import Path
 
 from arlequin.app.calibration import NO_COST_ENV, Calibration, calibration_path, load_calibration
@@ -50,7 +52,7 @@ class Estimate:
     memory: int  # bytes of model arrays, plus the probe history
     disk: int  # bytes of fields.h5 and the CSV tables
     calibration: str  # the calibration file
-    load_others: float = 0.0  # load average of the other processes when predicted
+    load_others: float = 0.0  # cores kept busy by the other processes when predicted (LoadMeter)
     cpu_count: int = 1
     wall_time_at_load: float = 0.0  # the estimate with the loop slowed by that load
 
@@ -65,7 +67,7 @@ def predict(deck, model, build_time: float, cal: Calibration, calibration_file: 
 
     ``wall_time`` is for an unshared machine. ``wall_time_at_load`` slows the loop by the share
     of the cores the run can expect when other processes keep ``load_others`` cores busy
-    (default: the present 1-minute load average), max(1, (load_others + threads) / cores): a
+    (default: measured now, :class:`LoadMeter`), max(1, (load_others + threads) / cores): a
     lower bound of the slowdown, which is worse for parallel kernels (each parallel region
     waits for its slowest thread).
     """
@@ -91,19 +93,20 @@ def predict(deck, model, build_time: float, cal: Calibration, calibration_file: 
     disk = 8 * f["frames"] * f["frame_values"] + 24 * (n_hist + 13 * (f["steps"] + 1))
     cores = os.cpu_count() or 1
     if load_others is None:
-        load_others = os.getloadavg()[0] if hasattr(os, "getloadavg") else 0.0
+        load_others = LoadMeter().others() or 0.0
     slow = max(1.0, (load_others + cal.threads) / cores)
     return Estimate(wall, build_time, loop, step, first, output, cal.close, int(memory), int(disk),
                     calibration_file, float(load_others), cores, build_time + slow * (loop + cal.close))
 
 
-def record_cost(path, deck, model, summary: dict) -> None:
+def record_cost(path, deck, model, summary: dict, load: LoadMeter | None = None) -> None:
     """Add :func:`summary_fields` to ``summary`` and rewrite ``summary.json`` at ``path``.
 
     Called by the command line once the run's summary is written (``run_deck(..., after=record_cost)``),
-    so the estimate neither disturbs the run's timing nor its record.
+    so the estimate neither disturbs the run's timing nor its record. ``load``, started before
+    the run, gives the other processes' load over it.
     """
-    extra = summary_fields(deck, model, summary)
+    extra = summary_fields(deck, model, summary, load)
     if extra:
         from arlequin.results.summary import write_summary
 
@@ -111,13 +114,15 @@ def record_cost(path, deck, model, summary: dict) -> None:
         write_summary(path, summary)
 
 
-def summary_fields(deck, model, summary: dict) -> dict:
+def summary_fields(deck, model, summary: dict, load: LoadMeter | None = None) -> dict:
     """The cost figures of a finished run for ``summary.json``; never raises.
 
     ``predicted_wall_time`` (s) and ``wall_time_over_predicted`` (measured / predicted), plus a
     ``cost`` block with the predicted and measured loop time. The prediction uses the run's
     own build time (validate measures the same build) and the cached calibration, measured
-    when one is cached (a run never calibrates; validate and sweep do).
+    when one is cached (a run never calibrates; validate and sweep do). The others' load is
+    ``load.others()`` over the run, or without a working meter the 1-minute load average less
+    this run's share of it.
     """
     if os.environ.get(NO_COST_ENV):
         return {}
@@ -131,9 +136,13 @@ def summary_fields(deck, model, summary: dict) -> dict:
         loop = float(summary["loop_time"])
         wall = float(summary["wall_time"])
         busy = _busy_threads(cal.threads)
-        load1 = os.getloadavg()[0] if hasattr(os, "getloadavg") else 0.0
-        # the 1-minute load average includes this run: an exponential average over 60 s
-        others = max(0.0, load1 - busy * (1.0 - math.exp(-wall / 60.0)))
+        others = load.others(min_window=0.0) if load is not None else None
+        measure = "busy CPU of the other processes over the run (/proc/stat less this process)"
+        if others is None:
+            load1 = os.getloadavg()[0] if hasattr(os, "getloadavg") else 0.0
+            # the 1-minute load average includes this run: an exponential average over 60 s
+            others = max(0.0, load1 - busy * (1.0 - math.exp(-wall / 60.0)))
+            measure = "1-minute load average less this run's share"
         est = predict(deck, model, float(summary["wall_time_phases"]["build"]), cal, str(calibration_path()),
                       load_others=others)
         return {
@@ -148,7 +157,8 @@ def summary_fields(deck, model, summary: dict) -> dict:
                 "build_time_measured": est.build,
                 "predicted_wall_time_at_load": est.wall_time_at_load,
                 "wall_time_over_predicted_at_load": wall / est.wall_time_at_load,
-                "load_average_others": est.load_others,
+                "load_others": est.load_others,
+                "load_others_measure": measure,
                 "cpu_count": est.cpu_count,
                 "busy_threads": busy,
                 "calibration": est.calibration,
@@ -159,6 +169,97 @@ def summary_fields(deck, model, summary: dict) -> dict:
     except Exception as err:  # noqa: BLE001 - the estimate must never spoil a run's record
         return {"predicted_wall_time": None, "wall_time_over_predicted": None,
                 "cost": {"error": f"{type(err).__name__}: {err}"}}
+
+
+# ----------------------------------------------------------------------------- one-time costs
+@contextlib.contextmanager
+def compile_timer():
+    """``with compile_timer() as c: ...``: ``c.seconds`` is the wall time numba spent compiling
+    in the block (its ``numba:compile`` events, nested ones counted once), which a run with
+    numba's cache warm does not pay: a first ``arlequin validate`` after an install compiles
+    the build's kernels, and its build time would overstate every later run's."""
+    from types import SimpleNamespace
+
+    from numba.core import event
+
+    out = SimpleNamespace(seconds=0.0)
+    with event.install_recorder("numba:compile") as rec:
+        yield out
+    depth, start = 0, 0.0
+    for stamp, ev in rec.buffer:
+        if ev.is_start:
+            start = stamp if depth == 0 else start
+            depth += 1
+        elif ev.is_end and depth > 0:
+            depth -= 1
+            if depth == 0:
+                out.seconds += stamp - start
+
+
+# ----------------------------------------------------------------------------- the others' load
+#: shortest window (s) over which :meth:`LoadMeter.others` measures by default
+LOAD_WINDOW = 0.3
+
+
+def _cpu_ticks() -> tuple[float, float, int] | None:
+    """(busy, total) clock ticks summed over every CPU since boot and the CPU count, from
+    ``/proc/stat`` (Linux); None elsewhere. busy = user + nice + system + irq + softirq + steal
+    (guest time is inside user), total = busy + idle + iowait."""
+    try:
+        with open("/proc/stat") as fh:
+            lines = fh.read().splitlines()
+        f = [float(x) for x in lines[0].split()[1:9]]
+        n = sum(1 for ln in lines[1:] if ln.startswith("cpu"))
+    except (OSError, ValueError, IndexError):
+        return None
+    if len(f) < 8:
+        return None
+    idle = f[3] + f[4]
+    return sum(f) - idle, sum(f), max(n, 1)
+
+
+def _own_ticks() -> float | None:
+    """CPU clock ticks of this process (all its threads) and of its waited-for children
+    (utime + stime + cutime + cstime of ``/proc/self/stat``); None where unreadable."""
+    try:
+        with open("/proc/self/stat") as fh:
+            fields = fh.read().rsplit(")", 1)[1].split()
+        return float(sum(int(x) for x in fields[11:15]))
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+class LoadMeter:
+    """The CPU that other processes use from the meter's creation to :meth:`others`, in cores.
+
+    Every CPU's busy time (``/proc/stat``) less this process's and its children's
+    (``/proc/self/stat``) over the window: what runs now, not the load average, which still
+    counts runs that finished in the last minutes. Linux only; elsewhere ``works`` is False
+    and :meth:`others` returns None.
+    """
+
+    def __init__(self):
+        self._t0 = time.monotonic()
+        self._cpu0 = _cpu_ticks()
+        self._own0 = _own_ticks()
+        self.works = self._cpu0 is not None and self._own0 is not None
+
+    def others(self, min_window: float = LOAD_WINDOW) -> float | None:
+        """Cores kept busy by other processes since the meter started; first waits until
+        ``min_window`` s have passed (the ticks are 10 ms: a shorter window is noise)."""
+        if not self.works:
+            return None
+        wait = min_window - (time.monotonic() - self._t0)
+        if wait > 0:
+            time.sleep(wait)
+        cpu, own = _cpu_ticks(), _own_ticks()
+        if cpu is None or own is None:
+            return None
+        busy, total, n = cpu[0] - self._cpu0[0], cpu[1] - self._cpu0[1], cpu[2]
+        if total <= 0:
+            return 0.0
+        per_cpu = total / n  # ticks that passed on one CPU over the window
+        return max(0.0, (busy - (own - self._own0)) / per_cpu)
 
 
 def _busy_threads(default: float) -> float:

@@ -8,6 +8,8 @@ field frames and the floats in each, probe samples, and the bytes the model's ar
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from arlequin.stepping.subcycling import SubcycledFE
@@ -20,9 +22,14 @@ def frames_of(deck, n_steps: int, dt: float) -> int:
     if spec is None:
         return 0
     every, eps = float(spec.every), 1e-6 * dt
-    k = np.floor((np.arange(n_steps + 1) * dt + eps) / every)
-    due = 1 + int(np.count_nonzero(k[1:] > k[:-1]))  # step 0, then each step that passes k * every
-    return due + (0 if n_steps == 0 or k[-1] > k[-2] else 1)  # the last state is always written
+
+    def k(step):  # the last multiple of ``every`` reached at a step
+        return math.floor((step * dt + eps) / every)
+
+    # step 0, then each step that passes a multiple: all of them when every < dt, else one per
+    # multiple reached
+    due = 1 + min(n_steps, k(n_steps))
+    return due + (0 if n_steps == 0 or k(n_steps) > k(n_steps - 1) else 1)  # the last state is always written
 
 
 def frame_values(deck, model) -> int:
@@ -32,10 +39,13 @@ def frame_values(deck, model) -> int:
         return 0
     n = 0
     for z in model.zones:
-        cells = z.physics.sizes().get("elements", z.n)
+        kind, conn = z.physics.field_mesh()
+        points = int(conn.max()) + 1 if kind == "triangle" else z.n  # a rigid body's surface vertices
+        cells = z.physics.sizes().get("elements", points)  # stress and damage rows
         for var in spec.variables:
-            n += {"displacement": 3 * z.n, "velocity": 3 * z.n, "acceleration": 3 * z.n,
-                  "stress": 6 * cells, "damage": cells}.get(var, 0)
+            # symmetric tensors are written with nine components (results/fields.py)
+            n += {"displacement": 3 * points, "velocity": 3 * points, "acceleration": 3 * points,
+                  "stress": 9 * cells, "damage": cells}.get(var, 0)
     return n
 
 

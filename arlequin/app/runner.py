@@ -8,9 +8,13 @@ that wants the estimate in ``summary.json`` passes ``after=record_cost``, as the
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
 import platform
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -25,10 +29,30 @@ from arlequin.app.measures import (
     rigid_summary,
 )
 from arlequin.model.builder import build_model
+from arlequin.model.resources import estimate as memory_estimate
 from arlequin.results.fields import FieldWriter
 from arlequin.results.recorder import ENERGY_COLUMNS, Recorder, field_blocks
-from arlequin.results.summary import write_summary
-from arlequin.results.tables import CSVTable, write_crater_csv, write_extrema_csv
+from arlequin.results.summary import TMP_PREFIX, write_summary
+from arlequin.results.tables import (
+    CSVTable,
+    OutputError,
+    output_error,
+    write_crater_csv,
+    write_extrema_csv,
+)
+from arlequin.stepping.checkpoint import (
+    CHECKPOINT_FORMAT,
+    CheckpointError,
+    RunControl,
+    checkpoint_name,
+    clear_temporaries,
+    newest_checkpoint,
+    read_checkpoint,
+    snapshot,
+    write_checkpoint,
+)
+from arlequin.stepping.checkpoint import PREFIX as CHECKPOINT_PREFIX
+from arlequin.stepping.checkpoint import TMP_PREFIX as CHECKPOINT_TMP
 from arlequin.stepping.solver import Instability, run
 
 
@@ -37,50 +61,123 @@ def default_output_dir(deck) -> Path:
     return Path("results") / stem
 
 
-def _progress_bar(model, quiet: bool):
-    if quiet or not sys.stderr.isatty():
+#: seconds between two lines of the plain progress report (a terminal that reports no size)
+PLAIN_EVERY = 5.0
+
+
+def _terminal_columns(stream) -> int:
+    """The width of the terminal behind ``stream``, 0 where it reports none."""
+    try:
+        return int(os.get_terminal_size(stream.fileno()).columns)
+    except (AttributeError, OSError, ValueError):
+        return 0
+
+
+def _progress_bar(model, quiet: bool, stream=None):
+    """(update(step, t), close()) of the progress report on ``stream`` (stderr) when it is a
+    terminal: a tqdm bar, or a plain line every :data:`PLAIN_EVERY` s where the terminal reports
+    no size (tqdm then draws nothing)."""
+    stream = sys.stderr if stream is None else stream
+    if quiet or not stream.isatty():
         return None, lambda: None
+    if _terminal_columns(stream) <= 0:
+        return _plain_progress(model, stream)
     from tqdm import tqdm
 
-    bar = tqdm(total=model.n_steps, unit="step", desc="arlequin", dynamic_ncols=True, leave=True)
+    bar = tqdm(total=model.n_steps, unit="step", desc="arlequin", dynamic_ncols=True, leave=True, file=stream)
     state = {"last": 0}
 
     def update(step, t):
         if step - state["last"] >= 50 or step == model.n_steps:
+            # the postfix waits for update()'s draw: one draw per update, not two
+            bar.set_postfix_str(f"t = {t * 1e6:.3f} us", refresh=False)
             bar.update(step - state["last"])
             state["last"] = step
-            bar.set_postfix_str(f"t = {t * 1e6:.3f} us")
 
     return update, bar.close
 
 
-def run_deck(deck, out_dir: Path | None = None, quiet: bool = False, after=None) -> dict:
+def _plain_progress(model, stream):
+    """A line ``arlequin: step n of N (p %), t = ... us, s elapsed`` every PLAIN_EVERY seconds."""
+    t0 = time.monotonic()
+    state = {"next": t0 + PLAIN_EVERY, "line": None}
+
+    def line(step, t):
+        return (f"arlequin: step {step} of {model.n_steps} ({100.0 * step / max(model.n_steps, 1):.0f} %), "
+                f"t = {t * 1e6:.3f} us, {time.monotonic() - t0:.0f} s\n")
+
+    def update(step, t):
+        now = time.monotonic()
+        state["line"] = (step, t)
+        if now >= state["next"] or step == model.n_steps:
+            stream.write(line(step, t))
+            stream.flush()
+            state["next"] = now + PLAIN_EVERY
+            state["line"] = None
+
+    def close():
+        if state["line"] is not None:  # stopped between two lines (an instability): say where
+            stream.write(line(*state["line"]))
+            stream.flush()
+
+    return update, close
+
+
+def run_deck(deck, out_dir: Path | None = None, quiet: bool = False, after=None, log=None, *,
+             restart: bool = False, replace: bool = True) -> dict:
     """Run ``deck`` and write every result file into ``out_dir``; return the summary dict.
+
+    ``log(message)``, when given, gets the model's warnings before the first step (the command
+    line prints them on stderr).
 
     ``after(summary_path, deck, model, summary)``, when given, is called once ``summary.json``
     holds the finished run, to add to the record (the command line passes
     :func:`arlequin.app.estimate.record_cost`). The returned dict also carries ``_output_dir``
     and ``_history`` (probe times (m,) and values (m, n_probes)), which are not written.
     Raises DeckError (before anything is written) for a deck that cannot be built.
+
+    ``restart``: resume from the newest checkpoint in ``out_dir`` (``output.checkpoint``); the
+    tables are cut back and ``fields.h5`` reopened at the checkpoint, so the finished files are
+    those of a run without interruption. :class:`CheckpointError` when there is none, or it was
+    written by another deck, version or override set. Without ``restart`` the results of an
+    earlier run in ``out_dir`` are removed first (:data:`RESULT_FILES`); a folder holding the
+    results of another deck (another sha256 in its summary.json, or no readable summary) is
+    refused with :class:`FolderInUse` unless ``replace`` (the command line's ``--force``).
+
+    SIGINT and SIGTERM stop the run between two steps: a checkpoint (when ``output.checkpoint``
+    is set) and every result file are written, and the summary says ``finished: false,
+    stopped: "SIGINT" | "SIGTERM"``. A result file that cannot be written (read-only folder, full
+    disk) raises :class:`arlequin.results.tables.OutputError` naming it, after the summary says
+    why when it still can.
     """
     wall0 = time.perf_counter()
-    model = build_model(deck)
-    if deck.output.crater is not None:
-        check_crater_face(deck, model)
-    build_time = time.perf_counter() - wall0
-    out = Path(out_dir) if out_dir is not None else default_output_dir(deck)
-    out.mkdir(parents=True, exist_ok=True)
-    summary = _opening_summary(deck, model)
-    write_summary(out / "summary.json", summary)
-    writers = _open_writers(deck, model, out, summary["settings"])
-    recorder = _recorder(deck, model, writers)
-    stats, error, loop_time = _step(model, recorder, writers, quiet)
-    times, values = recorder.history()
-    rows, crater = _write_tables(deck, model, recorder, times, values, out)
-    summary.update(_closing_summary(model, recorder, stats, error, rows, crater,
-                                    wall_time=time.perf_counter() - wall0, build_time=build_time,
-                                    loop_time=loop_time))
-    write_summary(out / "summary.json", summary)
+    with stop_signals() as stop:
+        model = build_model(deck)
+        if deck.output.crater is not None:
+            check_crater_face(deck, model)
+        build_time = time.perf_counter() - wall0
+        for w in model.warnings if log is not None else ():
+            log(f"warning: {w}")
+        out = Path(out_dir) if out_dir is not None else default_output_dir(deck)
+        summary = _opening_summary(deck, model)
+        writers = ()
+        try:
+            resume = _prepare_folder(deck, out, restart, replace, summary)
+            write_summary(out / "summary.json", summary)
+            writers = _open_writers(deck, model, out, summary["settings"], resume)
+            recorder = _recorder(deck, model, writers)
+            control = _control(deck, model, out, summary, resume)
+            stop.control = control
+            stats, error, loop_time = _step(model, recorder, writers, quiet, control)
+            times, values = recorder.history()
+            rows, crater = _write_tables(deck, model, recorder, times, values, out)
+            summary.update(_closing_summary(model, recorder, stats, error, rows, crater,
+                                            wall_time=time.perf_counter() - wall0, build_time=build_time,
+                                            loop_time=loop_time))
+            _stopped_summary(summary, stats, control)
+            write_summary(out / "summary.json", summary)
+        except OSError as err:
+            raise _output_failure(err, out, summary, writers) from err
     if after is not None:
         after(out / "summary.json", deck, model, summary)
     summary["_output_dir"] = str(out)
@@ -99,6 +196,7 @@ def _opening_summary(deck, model) -> dict:
         "settings": deck.effective_settings(),
         "python": platform.python_version(),
         "sizes": model.sizes(),
+        "memory_estimate": memory_estimate(deck).as_dict(),  # bytes (arlequin/model/resources.py)
         "couplings": [
             {"name": c.name, "operator": c.operator.operator, "length": c.operator.length,
              "gauss": c.operator.gauss_order, "multipliers": int(c.operator.n_multipliers),
@@ -111,21 +209,32 @@ def _opening_summary(deck, model) -> dict:
         "steps": model.n_steps,
         "subcycling": model.subcycling(),
         "finished": False,
+        "stopped": None,
+        "restarts": [],
         "warnings": list(model.warnings),
     }
 
 
-def _open_writers(deck, model, out: Path, settings: dict) -> tuple:
+def _open_writers(deck, model, out: Path, settings: dict, resume: dict | None = None) -> tuple:
     """(fields.h5 writer or None, probes.csv table or None, energy.csv table); ``settings``, the
-    deck's effective settings, go into the fields file's metadata."""
+    deck's effective settings, go into the fields file's metadata. With ``resume`` (a checkpoint's
+    arrays) the files are reopened at the checkpoint's frame count and table lengths."""
     metadata = {"deck": deck.text, "settings": json.dumps(settings), "version": __version__}
     spec = deck.output.fields
     fields = None
-    if spec is not None:
-        expected = int(model.n_steps * model.dt // spec.every) + 2
-        fields = FieldWriter(out, field_blocks(model, spec.variables), metadata, expected_frames=expected)
-    probes_table = CSVTable(out / "probes.csv", ["time", *[p.name for p in model.probes]]) if model.probes else None
-    energy_table = CSVTable(out / "energy.csv", ENERGY_COLUMNS)
+    at = (lambda key: None) if resume is None else (lambda key: int(resume[f"recorder/{key}"]))
+    try:
+        if spec is not None:
+            expected = int(model.n_steps * model.dt // spec.every) + 2
+            fields = FieldWriter(out, field_blocks(model, spec.variables), metadata, expected_frames=expected,
+                                 resume_frames=at("frames"))
+        probes_table = (CSVTable(out / "probes.csv", ["time", *[p.name for p in model.probes]],
+                                 resume_at=at("probes.bytes")) if model.probes else None)
+        energy_table = CSVTable(out / "energy.csv", ENERGY_COLUMNS, resume_at=at("energy.bytes"))
+    except (ValueError, KeyError) as err:
+        if resume is None:
+            raise
+        raise CheckpointError(f"the result files in {out} do not match the checkpoint: {err}") from err
     return fields, probes_table, energy_table
 
 
@@ -142,7 +251,7 @@ def _recorder(deck, model, writers) -> Recorder:
     )
 
 
-def _step(model, recorder, writers, quiet: bool):
+def _step(model, recorder, writers, quiet: bool, control=None):
     """Step the model to the end (or an instability); close the writers whatever happens.
 
     Returns (solver stats, the Instability or None, loop wall time (s)).
@@ -156,14 +265,12 @@ def _step(model, recorder, writers, quiet: bool):
         # take the cores from the numba kernels: one BLAS thread during the loop made the SPH
         # force step 1.8 x faster on 2 cores
         with threadpool_limits(limits=1, user_api="blas"):
-            stats = run(model, recorder, progress)
+            stats = run(model, recorder, progress, control)
     except Instability as err:
         error = err
     finally:
         close_bar()
-        for w in writers:
-            if w is not None:
-                w.close()
+        _close(writers)
     return stats, error, time.perf_counter() - t0
 
 
@@ -181,13 +288,15 @@ def _write_tables(deck, model, recorder, times, values, out: Path) -> tuple[list
 def _closing_summary(model, recorder, stats, error, rows, crater, *, wall_time, build_time, loop_time) -> dict:
     """What ``summary.json`` adds at the end: outcome, timings, extrema, energy balance, bodies."""
     scale = max(recorder.peak_kinetic, 1e-300)
+    taken = model.n_steps if error is None else int(error.step)  # ``steps`` is the planned count
     return {
         "finished": error is None,
         "error": None if error is None else error.diagnosis,
+        "steps_taken": taken,
         "wall_time": wall_time,
         "wall_time_phases": {"build": build_time, **stats.get("phases", {})},
         "loop_time": loop_time,
-        "steps_per_second": model.n_steps / loop_time if loop_time > 0 else None,
+        "steps_per_second": taken / loop_time if loop_time > 0 else None,
         "extrema": rows,
         "energy": {
             "peak_kinetic": recorder.peak_kinetic,
@@ -201,3 +310,151 @@ def _closing_summary(model, recorder, stats, error, rows, crater, *, wall_time, 
         "contacts": contact_summary(model),
         "crater": crater,
     }
+
+
+# ---------------------------------------------------------------------------- restart, folder
+#: the files a run writes into its folder (globs); a fresh run removes those of an earlier one
+RESULT_FILES = ("summary.json", "probes.csv", "energy.csv", "extrema.csv", "crater.csv", "fields.h5",
+                "fields-[0-9]*.h5", "fields*.xdmf", f"{CHECKPOINT_PREFIX}*", f"{CHECKPOINT_TMP}*",
+                f"{TMP_PREFIX}*")
+
+
+class FolderInUse(ValueError):
+    """The output folder holds the results of another deck (the command line exits 2)."""
+
+
+def checkpoint_identity(deck) -> dict:
+    """What a checkpoint must share with the run that resumes from it."""
+    return {"format": CHECKPOINT_FORMAT, "version": __version__, "deck_sha256": deck.sha256,
+            "overrides": list(deck.overrides)}
+
+
+def _prepare_folder(deck, out: Path, restart: bool, replace: bool, summary: dict) -> dict | None:
+    """Make ``out`` ready: the checkpoint's arrays for a restart (``summary["restarts"]`` gets the
+    earlier restarts and this one), else None once an earlier run's results are removed."""
+    if restart:
+        path = newest_checkpoint(out)
+        meta, arrays = read_checkpoint(path, checkpoint_identity(deck))
+        clear_temporaries(out)
+        step = int(arrays["step"])
+        summary["restarts"] = [*meta.get("restarts", []),
+                               {"step": step, "time": step * summary["dt"], "checkpoint": path.name}]
+        return arrays
+    found = sorted({p for pattern in RESULT_FILES for p in out.glob(pattern)})
+    if found and not replace:
+        try:
+            owner = json.loads((out / "summary.json").read_text(encoding="utf-8")).get("deck_sha256")
+        except (OSError, ValueError, AttributeError):
+            owner = None
+        if owner != deck.sha256:
+            who = f"deck sha256 {owner[:12]}.." if isinstance(owner, str) else "no readable summary.json"
+            raise FolderInUse(f"{out} holds the results of another deck ({who}, {len(found)} files): "
+                              "choose another folder, or --force to replace them")
+    out.mkdir(parents=True, exist_ok=True)
+    for p in found:
+        p.unlink(missing_ok=True)
+    return None
+
+
+def _control(deck, model, out: Path, summary: dict, resume: dict | None) -> RunControl:
+    """The loop's control: checkpoints every ``output.checkpoint.every`` s (and when stopped)."""
+    spec = deck.output.checkpoint
+    if spec is None:
+        return RunControl(model.dt, model.n_steps, resume=resume)
+    meta = {**checkpoint_identity(deck), "restarts": summary["restarts"]}
+
+    def write(step, stepper, observer):
+        arrays = snapshot(step, stepper, observer)
+        try:
+            write_checkpoint(out, arrays, {**meta, "step": step, "time": step * model.dt})
+        except OSError as err:
+            raise output_error(out / checkpoint_name(step), err) from err
+
+    return RunControl(model.dt, model.n_steps, spec.every, write, resume)
+
+
+def _stopped_summary(summary: dict, stats: dict, control: RunControl) -> None:
+    """``finished: false, stopped: <signal>``, the steps taken and the checkpoint written, for a
+    run stopped on request."""
+    summary["stopped"] = stats.get("stopped")
+    if summary["stopped"] is not None:
+        step = int(stats["stopped_at"])
+        summary["finished"] = False
+        summary["steps_taken"] = step
+        summary["error"] = f"stopped by {summary['stopped']} at step {step}"
+        summary["checkpoint"] = checkpoint_name(step) if control.write is not None else None
+
+
+def _close(writers) -> None:
+    """Close every writer, each even when another fails; raise the first OSError after."""
+    first = None
+    for w in writers:
+        if w is not None:
+            try:
+                w.close()
+            except OSError as err:
+                first = first or err
+    if first is not None:
+        raise first
+
+
+def _output_failure(err: OSError, out: Path, summary: dict, writers) -> OutputError:
+    """The :class:`OutputError` of a result file that cannot be written; the writers are closed
+    and ``summary.json`` says why the run stopped, when it can still be written."""
+    path = Path(getattr(err, "filename", None) or out)
+    if path.name.startswith(TMP_PREFIX):  # an atomic write's temporary file: name the file it makes
+        path = path.with_name(path.name[len(TMP_PREFIX):].rsplit(".", 1)[0])
+    failure = output_error(path, err)
+    try:
+        _close(writers)
+    except OSError:
+        pass
+    summary.update({"finished": False, "stopped": "output", "error": f"output: {failure}"})
+    try:
+        write_summary(out / "summary.json", summary)
+    except OSError:
+        pass
+    return failure
+
+
+# ---------------------------------------------------------------------------- signals
+class _Stop:
+    """The signal handlers' target: the run's control once it exists, the reason before."""
+
+    def __init__(self):
+        self.reason: str | None = None
+        self._control = None
+
+    @property
+    def control(self):
+        return self._control
+
+    @control.setter
+    def control(self, control) -> None:
+        self._control = control
+        if self.reason is not None:  # a signal that came during the build
+            control.request_stop(self.reason)
+
+    def __call__(self, signum, frame) -> None:
+        if signum == signal.SIGINT and self.reason == "SIGINT":
+            raise KeyboardInterrupt  # Ctrl-C twice: stop now (every file stays readable)
+        self.reason = signal.Signals(signum).name
+        if self._control is not None:
+            self._control.request_stop(self.reason)
+
+
+@contextlib.contextmanager
+def stop_signals():
+    """SIGINT and SIGTERM ask the run to stop between two steps (their handlers only set a flag
+    that the loop reads); the previous handlers are restored on exit. Outside the main thread
+    (a signal handler cannot be installed there) the signals keep their handlers."""
+    stop = _Stop()
+    if threading.current_thread() is not threading.main_thread():
+        yield stop
+        return
+    previous = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield stop
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)

@@ -14,6 +14,15 @@ deck text, overrides, program version and program source (:func:`code_fingerprin
 (``failed``, ``timeout``, missing). The table ``sweep.csv`` is rewritten after every row, so an
 interrupted sweep leaves the rows it has.
 
+A run that dies is a ``failed`` row whose diagnosis says why (:func:`failure`): the signal that
+killed it (``killed by SIGKILL``), ``out of memory`` (the kernel's OOM killer, seen in the
+cgroup's ``memory.events``; a ``MemoryError``; the memory guard of arlequin/model/resources.py,
+which depends on what the machine has free at the time), a stop by SIGINT / SIGTERM, or its exit
+status. One sweep at a time per output folder: :class:`SweepLock` holds ``sweep.lock`` (an
+``flock`` the kernel drops when the process dies, and the holder's pid, start time and host); a
+second sweep on the folder raises :class:`SweepLocked`, and a lock file left by a dead process
+is taken over.
+
 Table columns: the varied keys (as given), ``status``, ``error`` (the largest relative error
 against the deck's ``reference:``, a fraction), ``wall_time`` (s, the run's own, as in its
 summary), ``steps``, the model sizes, ``predicted_wall_time`` and ``wall_time_over_predicted``,
@@ -33,6 +42,8 @@ import json
 import math
 import os
 import re
+import signal
+import socket
 import subprocess
 import sys
 import time
@@ -134,18 +145,21 @@ def run_one(deck_path: str, overrides: list[str], out_dir: str, threads: int = 1
         deck = load_deck(deck_path, overrides)
     except DeckError as err:
         return {**row, "status": "deck_error", "diagnosis": str(err).replace("\n", "; ")}
-    cmd = [sys.executable, "-m", "arlequin", "run", str(deck_path), "-q", "-o", str(out_dir)]
-    for ov in overrides:
-        cmd += ["--set", ov]
+    cmd = run_command(str(deck_path), list(overrides), str(out_dir))
     env = {**os.environ, "NUMBA_NUM_THREADS": str(max(1, int(threads)))}
     t0 = time.perf_counter()
+    oom0 = oom_kills()
     try:
         res = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=timeout)
     except subprocess.TimeoutExpired:
         return {**row, "status": "timeout", "process_time": time.perf_counter() - t0,
                 "diagnosis": f"no result within {timeout:g} s"}
     row["process_time"] = time.perf_counter() - t0
+    oom1 = oom_kills()
     summary = _read_json(Path(out_dir) / "summary.json")
+    reason = failure(res.returncode, res.stderr, oom0 is not None and oom1 is not None and oom1 > oom0)
+    if reason is not None:
+        return {**row, "status": "failed", "diagnosis": reason}
     if res.returncode == 2:
         return {**row, "status": "deck_error", "diagnosis": _tail(res.stderr)}
     if res.returncode not in (0, 3) or summary is None:
@@ -155,6 +169,72 @@ def run_one(deck_path: str, overrides: list[str], out_dir: str, threads: int = 1
     row["diagnosis"] = summary.get("error") or ""
     row.update(figures(deck, summary))
     return row
+
+
+def run_command(deck_path: str, overrides: list[str], out_dir: str) -> list[str]:
+    """The command line of one run: ``python -m arlequin run DECK -q -o DIR --set ...``."""
+    cmd = [sys.executable, "-m", "arlequin", "run", str(deck_path), "-q", "-o", str(out_dir)]
+    for ov in overrides:
+        cmd += ["--set", ov]
+    return cmd
+
+
+#: exit statuses of a run stopped by a signal it handled (128 + signal number)
+_STOPPED = {128 + signal.SIGINT: "SIGINT", 128 + signal.SIGTERM: "SIGTERM"}
+#: what a Python process prints when an allocation fails
+_MEMORY_ERRORS = ("MemoryError", "Unable to allocate", "std::bad_alloc", "Cannot allocate memory")
+
+
+def failure(returncode: int, stderr: str, oom_killed: bool = False) -> str | None:
+    """The diagnosis of a run that died, or None for an exit the caller reads (0, 2, 3, ...).
+
+    A negative ``returncode`` is a signal (``subprocess``'s convention): ``out of memory
+    (killed by SIGKILL, ...)`` when ``oom_killed`` (the cgroup counted an OOM kill during the
+    run), else ``killed by SIG...``. 130 and 143 are runs that stopped on SIGINT / SIGTERM. A
+    ``MemoryError`` (or numpy's "Unable to allocate"), or the memory guard's refusal (exit 2 with
+    :data:`arlequin.model.resources.REFUSAL`), is ``out of memory``: both depend on the memory
+    free at the time, so the row is redone by the next sweep.
+    """
+    from arlequin.model.resources import REFUSAL
+
+    tail = _tail(stderr)
+    if returncode < 0:
+        try:
+            name = signal.Signals(-returncode).name
+        except ValueError:
+            name = f"signal {-returncode}"
+        if oom_killed and -returncode == signal.SIGKILL:
+            return f"out of memory (killed by {name} by the kernel's OOM killer)"
+        return f"killed by {name}" + (f": {tail}" if tail else "")
+    if returncode in _STOPPED:
+        return f"stopped by {_STOPPED[returncode]} (exit status {returncode})" + (f": {tail}" if tail else "")
+    if returncode == 2 and REFUSAL in (stderr or ""):
+        return f"out of memory: refused before the run (exit status 2): {tail}"
+    if returncode not in (0, 2, 3) and any(m in (stderr or "") for m in _MEMORY_ERRORS):
+        return f"out of memory (exit status {returncode}): {tail}"
+    return None
+
+
+def oom_kills() -> int | None:
+    """The OOM kills the kernel counted in this process's cgroup (``memory.events``), or None."""
+    root = Path("/sys/fs/cgroup")
+    dirs = []
+    try:
+        for line in Path("/proc/self/cgroup").read_text().splitlines():
+            hier, _, rel = line.partition(":")[2].partition(":")
+            if hier == "":
+                dirs.append(root / rel.lstrip("/"))
+    except OSError:
+        pass
+    for d in [*dirs, root]:
+        try:
+            for line in (d / "memory.events").read_text().splitlines():
+                key, _, value = line.partition(" ")
+                if key == "oom_kill":
+                    return int(value)
+        except (OSError, ValueError):
+            continue
+    return None
 
 
 def _tail(text: str, n: int = 600) -> str:
@@ -198,6 +278,122 @@ def figures(deck, summary: dict) -> dict:
         # a reference extremum the run did not produce makes the error undefined (NaN -> empty)
         out["error"] = max(errs) if all(math.isfinite(e) for e in errs) else None
     return out
+
+
+# ----------------------------------------------------------------------------- one sweep per folder
+class SweepLocked(RuntimeError):
+    """Another live sweep holds the output folder (``holder``: its lock file's record)."""
+
+    def __init__(self, path: Path, holder: dict):
+        self.path, self.holder = path, holder
+        who = (f"pid {holder.get('pid')} on {holder.get('host')}, started {holder.get('started')}"
+               if holder.get("pid") else "starting")
+        super().__init__(f"{path.parent} is in use by another sweep ({who}; lock file {path}): "
+                         "wait for it to end or give another --output")
+
+
+def _process_start(pid: int) -> str | None:
+    """Start time of process ``pid`` (clock ticks since boot, /proc/<pid>/stat field 22), or None."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    return stat.rsplit(")", 1)[1].split()[19]
+
+
+def _alive(holder: dict) -> bool:
+    """Is the process that wrote ``holder`` still running (same pid, same start time)?
+    A lock of another host cannot be checked and counts as alive."""
+    if holder.get("host") != socket.gethostname():
+        return True
+    pid = holder.get("pid")
+    if not isinstance(pid, int) or pid <= 0:
+        return False
+    start = _process_start(pid)
+    if start is None:
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False
+        except PermissionError:
+            return True
+        return holder.get("start") is None  # no /proc: the pid alone
+    return start == holder.get("start")
+
+
+class SweepLock:
+    """``sweep.lock`` in a sweep folder, held while the sweep runs (a context manager).
+
+    The file holds the holder's pid, its start time (so that a recycled pid is not taken for the
+    holder), host and start date. Mutual exclusion is an exclusive ``flock`` on the file, which
+    the kernel drops when the holder dies whatever kills it; where the file system has no
+    ``flock``, a lock whose process is gone (by pid and start time) is taken over. A second
+    sweep raises :class:`SweepLocked`.
+    """
+
+    NAME = "sweep.lock"
+
+    def __init__(self, folder):
+        self.path = Path(folder) / self.NAME
+        self._fd = None
+
+    def _record(self) -> dict:
+        pid = os.getpid()
+        return {"pid": pid, "start": _process_start(pid), "host": socket.gethostname(),
+                "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+
+    def holder(self) -> dict:
+        """The record in the lock file ({} if none or unreadable)."""
+        try:
+            data = json.loads(self.path.read_text())
+        except (OSError, ValueError):
+            return {}
+        return data if isinstance(data, dict) else {}
+
+    def acquire(self) -> SweepLock:
+        import fcntl
+
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        for _ in range(20):
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                os.close(fd)
+                raise SweepLocked(self.path, self.holder()) from None
+            except OSError:  # no flock on this file system: the pid and start time decide
+                holder = self.holder()
+                if holder and holder.get("pid") != os.getpid() and _alive(holder):
+                    os.close(fd)
+                    raise SweepLocked(self.path, holder) from None
+            try:
+                same = os.fstat(fd).st_ino == os.stat(self.path).st_ino
+            except FileNotFoundError:
+                same = False
+            if not same:  # the previous holder removed the file after we opened it: again
+                os.close(fd)
+                continue
+            os.ftruncate(fd, 0)
+            os.write(fd, json.dumps(self._record()).encode())
+            os.fsync(fd)
+            self._fd = fd
+            return self
+        raise SweepLocked(self.path, self.holder())  # pragma: no cover - 20 lost races
+
+    def release(self) -> None:
+        if self._fd is None:
+            return
+        try:
+            self.path.unlink(missing_ok=True)  # before the unlock: a waiter then sees a new file
+        finally:
+            os.close(self._fd)  # drops the flock
+            self._fd = None
+
+    def __enter__(self) -> SweepLock:
+        return self.acquire()
+
+    def __exit__(self, *exc) -> None:
+        self.release()
 
 
 # ----------------------------------------------------------------------------- the sweep
@@ -272,10 +468,15 @@ def sweep(deck_path, vary, out_dir, jobs: int = 1, base_overrides=(), scheduler:
     scheduler : a Dask scheduler address (or a ``distributed.Client``); None: the local pool.
     threads : numba threads per run; default cores // jobs locally, 1 on Dask.
     timeout : seconds per run (a run past it is a ``timeout`` row).
-    Returns the table path.
+    Returns the table path. Raises :class:`SweepLocked` when another sweep holds ``out_dir``.
     """
-    deck_path = Path(deck_path).resolve()
     out = Path(out_dir).resolve()
+    with SweepLock(out):
+        return _sweep(deck_path, vary, out, jobs, base_overrides, scheduler, threads, timeout, plot, log)
+
+
+def _sweep(deck_path, vary, out: Path, jobs, base_overrides, scheduler, threads, timeout, plot, log) -> Path:
+    deck_path = Path(deck_path).resolve()
     out.mkdir(parents=True, exist_ok=True)
     deck_text = deck_path.read_text()
     parsed = parse_vary(list(vary))

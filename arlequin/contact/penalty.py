@@ -135,3 +135,19 @@ class RigidContact:
         zb.f_int[0] += self._out[1:4]
         self.force_on_body[:] = -self._out[1:4]
         self.peak_force = max(self.peak_force, float(np.linalg.norm(self.force_on_body)))
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """The last evaluation (energy J, count, force on the body N) and the peak force (N),
+        for a checkpoint."""
+        return {"energy": np.array(self.energy), "count": np.array(self.count, dtype=np.int64),
+                "peak_force": np.array(self.peak_force), "force_on_body": self.force_on_body}
+
+    def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        """Restore :meth:`state_arrays`."""
+        for k in ("energy", "count", "peak_force", "force_on_body"):
+            if k not in arrays:
+                raise ValueError(f"contact {self.name}: the checkpoint has no array {k!r}")
+        self.energy = float(arrays["energy"])
+        self.count = int(arrays["count"])
+        self.peak_force = float(arrays["peak_force"])
+        self.force_on_body[:] = np.asarray(arrays["force_on_body"], dtype=np.float64).reshape(3)

@@ -64,8 +64,9 @@ def _closer(d2, qz, qr, best):
 def _segment(pz, pr, az, ar, bz, br, best):
     ez = bz - az
     er = br - ar
-    t = ((pz - az) * ez + (pr - ar) * er) / (ez * ez + er * er)
-    t = min(1.0, max(0.0, t))
+    ee = ez * ez + er * er
+    # a segment of zero length (an ogive without shank) is its end point
+    t = min(1.0, max(0.0, ((pz - az) * ez + (pr - ar) * er) / ee)) if ee > 0.0 else 0.0
     qz = az + t * ez
     qr = ar + t * er
     _closer((pz - qz) ** 2 + (pr - qr) ** 2, qz, qr, best)
@@ -289,6 +290,80 @@ class Shape:
         vol, m1 = self._moments()
         return m1 / vol
 
+    def meridian(self, along: int = 12) -> np.ndarray:
+        """(k, 2) points (zeta, r) (m) of the meridian profile, tip pole first, base pole last.
+
+        The interior points (r > 0) become the rings of :meth:`surface`: a sphere's polar angle
+        in ``2 along`` equal steps; an ogive's nose arc in ``along`` equal angles from the tip to
+        the tangent point (L_n, a), then the base rim (L, a) (no ring where L = L_n); a
+        cylinder's front and base rims. Every point lies on the profile (to round-off).
+        """
+        if self.code == SPHERE:
+            rad = self.params[0]
+            phi = np.linspace(0.0, math.pi, 2 * along + 1)
+            prof = np.column_stack([rad * (1.0 - np.cos(phi)), rad * np.sin(phi)])
+            prof[[0, -1], 1] = 0.0  # the poles exactly on the axis
+            return prof
+        a, length = self.radius, self.length
+        if self.code == CYLINDER:
+            return np.array([[0.0, 0.0], [0.0, a], [length, a], [length, 0.0]])
+        _, _, ln, b, rad = self.params
+        # arc of centre (L_n, -b): the tip at angle atan2(b, -L_n), the tangent point at pi/2
+        alpha = np.linspace(math.atan2(b, -ln), 0.5 * math.pi, along + 1)[1:]
+        arc = np.column_stack([ln + rad * np.cos(alpha), -b + rad * np.sin(alpha)])
+        arc[-1] = (ln, a)
+        rims = [[length, a]] if length > ln * (1.0 + 1e-12) else []
+        return np.array([[0.0, 0.0], *arc.tolist(), *rims, [length, 0.0]])
+
+    def surface(self, axis, perp, around: int = 32, along: int = 12):
+        """A closed triangulated shell of the body, for display (not for contact: the signed
+        distance is exact).
+
+        The meridian (:meth:`meridian`) revolved in ``around`` equal steps about the axis: the two
+        poles and one ring of ``around`` vertices per interior profile point, joined ring to ring
+        by two triangles per quad and to the poles by fans. Vertices lie on the exact surface, so
+        the shell is inscribed (its volume is a little less than :attr:`volume`).
+
+        Parameters
+        ----------
+        axis, perp : (3,) unit nose direction and a unit vector normal to it (the body frame).
+        around, along : steps about the axis (>= 3) and along the nose (>= 1).
+
+        Returns
+        -------
+        vertices : (nv, 3) float64, m, relative to the nose tip;
+            nv = 2 + around (k - 2), k the meridian's points.
+        triangles : (nt, 3) int32, counter-clockwise seen from outside (outward normals);
+            nt = 2 around (k - 2).
+        """
+        if around < 3 or along < 1:
+            raise ValueError("surface: around >= 3 and along >= 1")
+        axis = np.asarray(axis, dtype=np.float64)
+        e1 = np.asarray(perp, dtype=np.float64)
+        e2 = np.cross(axis, e1)  # (e1, e2, axis) right-handed
+        prof = self.meridian(along)
+        rings = prof[1:-1]
+        theta = 2.0 * math.pi * np.arange(around) / around
+        radial = np.cos(theta)[:, None] * e1 + np.sin(theta)[:, None] * e2  # (around, 3)
+        ring_pts = -rings[:, 0, None, None] * axis + rings[:, 1, None, None] * radial  # (k-2, around, 3)
+        vertices = np.concatenate(
+            [np.zeros((1, 3)), ring_pts.reshape(-1, 3), -prof[-1, 0] * axis[None, :]]
+        )
+        nr = rings.shape[0]
+        j = np.arange(around)
+        jn = (j + 1) % around
+        first = lambda i: 1 + i * around  # noqa: E731 - index of ring i's vertex 0
+        tris = [np.column_stack([np.zeros(around, np.int64), first(0) + j, first(0) + jn])]
+        # ring i (A at j, B at j+1) to ring i+1 (D at j, C at j+1), going back along the body:
+        # (A, D, C) and (A, C, B) have the normal (d/ds) x (d/dtheta), outward
+        for i in range(nr - 1):
+            a_, b_ = first(i) + j, first(i) + jn
+            c_, d_ = first(i + 1) + jn, first(i + 1) + j
+            tris += [np.column_stack([a_, d_, c_]), np.column_stack([a_, c_, b_])]
+        last = vertices.shape[0] - 1
+        tris.append(np.column_stack([first(nr - 1) + j, np.full(around, last), first(nr - 1) + jn]))
+        return vertices, np.concatenate(tris).astype(np.int32)
+
 
 def perpendicular(axis: np.ndarray) -> np.ndarray:
     """A unit vector normal to ``axis`` (the radial direction used for points on the axis)."""
@@ -304,7 +379,8 @@ class RigidBody:
     """The physics of a rigid zone: its shape and attitude (the state is the zone's arrays).
 
     It implements the zone interface :class:`arlequin.model.zone.ZonePhysics` (no internal
-    force, no stored energy, no stable-step limit of its own, no field but zeros).
+    force, no stored energy, no stable-step limit of its own, no field but zeros); its fields
+    are shown on its triangulated surface (:meth:`surface`, :class:`arlequin.model.zone.SurfaceFields`).
 
     Attributes
     ----------
@@ -327,6 +403,7 @@ class RigidBody:
         self.perp = perpendicular(self.axis)
         self.tip0 = np.asarray(tip0, dtype=np.float64)
         self.full_mass = float(full_mass)
+        self._surface: tuple[np.ndarray, np.ndarray] | None = None  # made on first use
 
     @classmethod
     def from_spec(cls, spec, density: float) -> RigidBody:
@@ -382,9 +459,22 @@ class RigidBody:
     def damage_dissipation(self) -> float:
         return 0.0
 
-    def field_mesh(self) -> tuple[str, None]:
-        """("points", None): the zone's one point."""
-        return "points", None
+    def surface(self) -> tuple[np.ndarray, np.ndarray]:
+        """The body's display shell, tessellated once (:meth:`Shape.surface` with the defaults):
+        (vertices (nv, 3) m relative to the tip, triangles (nt, 3) int32)."""
+        if self._surface is None:
+            self._surface = self.shape.surface(self.axis, self.perp)
+        return self._surface
+
+    def field_mesh(self) -> tuple[str, np.ndarray]:
+        """("triangle", (nt, 3) int32): the fields show the body's surface (zone interface)."""
+        return "triangle", self.surface()[1]
+
+    def field_points(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(X[0] + vertices (nv, 3) m, zeros (nv,) int64): the surface at the reference position,
+        every vertex moving with the zone's one point (translation only; zone interface)."""
+        vertices = self.surface()[0]
+        return X[0] + vertices, np.zeros(vertices.shape[0], dtype=np.int64)
 
     def field(self, name: str):
         """("node", zeros (1, 6)) for "stress", ("node", zeros (1,)) for "damage", else None."""
@@ -396,3 +486,10 @@ class RigidBody:
 
     def sizes(self) -> dict[str, int]:
         return {"rigid_bodies": 1}
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """Nothing: the body's motion is its ZoneState's (zone interface)."""
+        return {}
+
+    def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        """Nothing to restore (zone interface)."""

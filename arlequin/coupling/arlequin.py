@@ -313,6 +313,26 @@ class Coupling:
         self.last_multipliers = lam
         self._apply(lam, a_fe, a_sph)
 
+    # ------------------------------------------------------------ checkpoint
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """What the next step reads of the last correction: the multipliers (n, 3) (N, for the
+        trapezoid power), the residual (m^4/s) and the power (W), for a checkpoint."""
+        return {"last_multipliers": self.last_multipliers, "last_residual": np.array(self.last_residual),
+                "last_power": np.array(self.last_power)}
+
+    def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        """Restore :meth:`state_arrays` (ValueError on a missing name or another shape)."""
+        for k in ("last_multipliers", "last_residual", "last_power"):
+            if k not in arrays:
+                raise ValueError(f"coupling: the checkpoint has no array {k!r}")
+        lam = np.asarray(arrays["last_multipliers"], dtype=np.float64)
+        if lam.shape != self.last_multipliers.shape:
+            raise ValueError(f"coupling: checkpoint multipliers {list(lam.shape)}, the model's "
+                             f"{list(self.last_multipliers.shape)}")
+        self.last_multipliers = lam.copy()
+        self.last_residual = float(arrays["last_residual"])
+        self.last_power = float(arrays["last_power"])
+
     # ------------------------------------------------------------ diagnostics
     def velocity_residual(self, v_fe: np.ndarray, v_sph: np.ndarray) -> float:
         """max over rows and components of |L_FE v_FE - L_SPH v_SPH| (m^4/s)."""

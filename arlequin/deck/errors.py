@@ -46,10 +46,22 @@ class _NoValue:
 NO_VALUE = _NoValue()
 
 _MAX_SHOWN = 80
+_MAX_INT_BITS = 256
 
 
 def format_value(value: object) -> str:
-    """The value as the user would write it in YAML: strings quoted, ``null``, ``true``."""
+    """The value as the user would write it in YAML: strings quoted, ``null``, ``true``.
+
+    Never raises: an integer too long to print in full (Python refuses more than 4300 decimal
+    digits) is shown by its size, anything else unprintable by its type.
+    """
+    try:
+        return _format(value)
+    except (TypeError, ValueError, OverflowError, RecursionError):
+        return f"a {type(value).__name__}"
+
+
+def _format(value: object) -> str:
     if value is None:
         return "null"
     if isinstance(value, bool):
@@ -61,14 +73,16 @@ def format_value(value: object) -> str:
             return ".inf" if value > 0 else "-.inf"
         return repr(value)
     if isinstance(value, int):
+        if value.bit_length() > _MAX_INT_BITS:
+            return f"an integer of {value.bit_length()} bits"
         return str(value)
     if isinstance(value, str):
-        text = json.dumps(value, ensure_ascii=False)
+        text = json.dumps(value[: 4 * _MAX_SHOWN], ensure_ascii=False)
     else:
         try:
             text = json.dumps(value, ensure_ascii=False, default=str)
-        except (TypeError, ValueError):
-            text = str(value)
+        except (TypeError, ValueError, OverflowError, RecursionError):
+            text = f"a {type(value).__name__}"
     if len(text) > _MAX_SHOWN:
         text = text[: _MAX_SHOWN - 3] + "..."
     return text
@@ -91,6 +105,8 @@ class Issue:
         What the value must satisfy (``must be > 0``).
     origin : str
         :data:`FROM_DECK` or :data:`FROM_OVERRIDE` (the value came from ``--set``).
+    column : int or None
+        1-based column, where it is known (YAML syntax and encoding errors).
     """
 
     path: str
@@ -98,11 +114,14 @@ class Issue:
     value: object
     rule: str
     origin: str = FROM_DECK
+    column: int | None = None
 
     def __str__(self) -> str:
         where = self.path or "deck"
         if self.origin == FROM_OVERRIDE:
             where += " (--set)"
+        elif self.line is not None and self.column is not None:
+            where += f" (line {self.line}, column {self.column})"
         elif self.line is not None:
             where += f" (line {self.line})"
         text = f"{where}: {self.rule}"

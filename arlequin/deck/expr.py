@@ -103,6 +103,17 @@ _REFUSED = {
 }
 
 _MAX_LENGTH = 2000
+_MAX_DEPTH = 100
+
+
+def _depth(tree: ast.AST) -> int:
+    """Depth of the syntax tree (without recursion)."""
+    deepest, todo = 0, [(tree, 1)]
+    while todo:
+        node, depth = todo.pop()
+        deepest = max(deepest, depth)
+        todo.extend((child, depth + 1) for child in ast.iter_child_nodes(node))
+    return deepest
 
 _Env = dict
 _Node = Callable[[_Env], np.ndarray]
@@ -165,7 +176,10 @@ def _build(node: ast.AST, used: set[str]) -> _Node:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             kind = "a string" if isinstance(value, (str, bytes)) else f"the constant {value!r}"
             raise ExpressionError(f"{kind} is not allowed in an expression")
-        constant = np.float64(value)
+        try:
+            constant = np.float64(value)
+        except OverflowError:  # an integer literal beyond the float range
+            raise ExpressionError("a number beyond the float range (1.8e308)") from None
         return lambda env: constant
     if isinstance(node, ast.Name):
         name = node.id
@@ -251,6 +265,9 @@ def compile_expression(text: str) -> Expression:
         raise ExpressionError(f"invalid expression syntax ({exc.msg})") from None
     except (ValueError, RecursionError, MemoryError):
         raise ExpressionError("invalid expression (too deeply nested or not text)") from None
+    if _depth(tree.body) > _MAX_DEPTH:
+        # evaluated by nested closures, one Python frame per level: keep far from the limit
+        raise ExpressionError(f"expression nested deeper than {_MAX_DEPTH} levels")
     used: set[str] = set()
     try:
         fn = _build(tree.body, used)

@@ -6,14 +6,22 @@ validate each section, and each item of a section, on its own so that one bad it
 hide the others; check names across sections; refuse features that are not available yet.
 Any problem raises one :class:`DeckError` listing them all. Nothing here evaluates deck text:
 expressions go through :mod:`arlequin.deck.expr`.
+
+Input that is not a deck ends the same way, never in a traceback: a missing file, a folder, a
+file that is not UTF-8 text (NUL bytes, UTF-16, Latin-1) at its line and column, YAML syntax
+errors told in plain words with line and column, YAML that nests deeper than
+:data:`MAX_YAML_DEPTH` or expands (aliases) to more than :data:`MAX_YAML_VALUES` values, refused
+while it is composed. Number ranges are the schema's (:data:`arlequin.deck.types.RANGES`).
 """
 
 from __future__ import annotations
 
+import codecs
 import difflib
 import functools
 import hashlib
 import re
+import unicodedata
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -38,11 +46,69 @@ from arlequin.deck.schema import (
 )
 from arlequin.deck.units import DIMENSIONS, to_si_any
 
-__all__ = ["SECTIONS", "load_deck", "load_deck_text"]
+__all__ = ["MAX_DECK_BYTES", "MAX_YAML_DEPTH", "MAX_YAML_VALUES", "SECTIONS", "load_deck", "load_deck_text", "read_deck_text"]
+
+
+#: Bounds on what one YAML text may compose to, aliases expanded: values (scalars, lists and
+#: mappings) and nesting depth. A deck is a few hundred values nested about six deep; the bounds
+#: refuse an alias bomb ("billion laughs") or a runaway nesting before anything is built from it.
+MAX_YAML_VALUES = 1_000_000
+MAX_YAML_DEPTH = 32
+#: Largest deck file read (bytes): a deck is a few kB of text.
+MAX_DECK_BYTES = 16 * 2**20
+
+
+class _Refused(Exception):
+    """YAML that is refused while it is composed (too deep, too many values once expanded)."""
+
+    def __init__(self, rule: str, mark):
+        super().__init__(rule)
+        self.rule = rule
+        self.mark = mark
 
 
 class _Loader(yaml.SafeLoader):
-    """SafeLoader that also reads ``30e-6`` and ``1e4`` as floats (YAML 1.2), not strings."""
+    """SafeLoader that also reads ``30e-6`` and ``1e4`` as floats (YAML 1.2), not strings, and
+    refuses a document that nests deeper than :data:`MAX_YAML_DEPTH` or that expands (aliases
+    counted at every use) to more than :data:`MAX_YAML_VALUES` values, while composing it."""
+
+    def __init__(self, stream):
+        super().__init__(stream)
+        self._depth = 0
+        self._measured: dict[int, tuple[int, int]] = {}  # id(collection node) -> (values, depth)
+
+    def compose_node(self, parent, index):
+        self._depth += 1
+        try:
+            if self._depth > MAX_YAML_DEPTH:
+                raise _Refused(f"nests deeper than {MAX_YAML_DEPTH} levels", self.peek_event().start_mark)
+            node = super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+        if isinstance(node, yaml.CollectionNode) and id(node) not in self._measured:
+            self._measure(node)
+        return node
+
+    def _measure(self, node) -> None:
+        children = node.value if isinstance(node, yaml.SequenceNode) else [
+            child for pair in node.value for child in pair
+        ]
+        # a child still being composed (a recursive alias) counts 1: the builder refuses it
+        sizes = [self._measured.get(id(c), (1, 1)) for c in children]
+        values = 1 + sum(v for v, _ in sizes)
+        depth = 1 + max((d for _, d in sizes), default=0)
+        if values > MAX_YAML_VALUES:
+            raise _Refused(
+                f"expands to more than {MAX_YAML_VALUES} values (an alias *name repeats all that "
+                "its anchor &name holds, at every use)",
+                node.start_mark,
+            )
+        if depth > MAX_YAML_DEPTH:
+            raise _Refused(
+                f"nests deeper than {MAX_YAML_DEPTH} levels once its aliases are expanded",
+                node.start_mark,
+            )
+        self._measured[id(node)] = (values, depth)
 
 
 _Loader.add_implicit_resolver(
@@ -79,7 +145,7 @@ _QUANTITY_DIMENSION = {
     "acceleration": "acceleration",
     "force": "force",
 }
-_MAX_NODES = 200_000
+_MAX_NODES = MAX_YAML_VALUES
 _FAILED = object()
 
 
@@ -152,6 +218,9 @@ class _Builder:
                         self._issue(path, key_node, "a key must be a plain name")
                         continue
                     key = key_node.value
+                    if _SURROGATE.search(key):
+                        self._issue(path, key_node, _SURROGATE_RULE)
+                        continue
                     child = path + (key,)
                     if index >= merged:
                         if key in explicit_keys:
@@ -176,28 +245,159 @@ class _Builder:
                 return items
             finally:
                 self.active.discard(id(node))
-        value = self.loader.construct_object(node)
+        try:
+            value = self.loader.construct_object(node)
+        except (ValueError, OverflowError):
+            # a timestamp that is no date (2001-13-45), an integer of more than 4300 digits:
+            # keep the text, validation judges it
+            return node.value
+        if isinstance(value, int) and value.bit_length() > _MAX_INT_BITS:
+            # 0x followed by thousands of digits: no number a deck means, and more than the 4300
+            # decimal digits Python prints (validation messages show the text instead)
+            return node.value
+        if isinstance(value, str) and _SURROGATE.search(value):
+            self._issue(path, node, _SURROGATE_RULE)
+            return None
         if value is not None and not isinstance(value, (str, int, float, bool)):
             return node.value  # timestamps, binary...: keep the text, validation judges it
         return value
+
+
+# "\ud800" in a double-quoted string: no character, and no text can be printed or written with it
+_SURROGATE = re.compile("[\ud800-\udfff]")
+_SURROGATE_RULE = "an escape \\uD800-\\uDFFF (a lone surrogate) is not a character"
+
+
+_MAX_INT_BITS = 4096
 
 
 class _TooLarge(Exception):
     pass
 
 
-def _yaml_rule(exc: yaml.YAMLError) -> tuple[str, int | None]:
-    problem = getattr(exc, "problem", None) or str(exc)
-    context = getattr(exc, "context", None)
-    mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
-    rule = f"invalid YAML: {problem}" + (f" ({context})" if context else "")
-    return rule, (mark.line + 1 if mark is not None else None)
+# PyYAML's token names, in words
+_TOKENS = {
+    "<block mapping start>": "a key",
+    "<block sequence start>": "a list item '-'",
+    "<block end>": "the end of the indented block",
+    "<stream end>": "the end of the text",
+    "<scalar>": "a value",
+    "<alias>": "an alias (*name)",
+    "<anchor>": "an anchor (&name)",
+    "<tag>": "a tag (!name)",
+    "<document start>": "a document start '---'",
+    "<document end>": "a document end '...'",
+    "<directive>": "a directive (%...)",
+    "?": "a key",
+    "-": "a list item '-'",
+}
+_FOUND = re.compile(r"(?:found|got) (<[a-z ]+>|'[^']*')")
+
+
+def _words(token: str) -> str:
+    return _TOKENS.get(token.strip("'"), _TOKENS.get(token, token))
+
+
+def _plain_yaml(problem: str, context: str, where, start) -> str:
+    """A PyYAML problem in plain words; ``where`` the problem's mark, ``start`` the mark where the
+    construct that failed began (or None)."""
+    found = _FOUND.search(problem)
+    token = found.group(1) if found else ""
+    if token.startswith("'<"):
+        token = token[1:-1]  # PyYAML quotes some token names: '<stream end>'
+    what = _words(token) if token else ""
+    at = f" (line {start.line + 1})" if start is not None else ""
+    if problem.startswith("expected <block end>"):
+        if token in ("']'", "'}'"):
+            return f"a closing {token} without its opening bracket"
+        if "block mapping" in context and token in ("'-'", "<block sequence start>"):
+            return ("a list item '-' among the keys of a mapping" + at + ": put the list under a "
+                    "key, indented more than the key")
+        if "block mapping" in context and start is not None:
+            return (f"this line is indented to column {where.column + 1}, but the keys of its "
+                    f"mapping{at} are at column {start.column + 1}: indent the keys of one "
+                    "mapping alike")
+        if start is not None:
+            return (f"{what} where the list{at} expects another item '-' at column "
+                    f"{start.column + 1}: check the indentation")
+        return f"{what} where the indented block should end: check the indentation"
+    if problem.startswith("expected ',' or ']'") or problem.startswith("expected ',' or '}'"):
+        kind, opening, closing = (
+            ("list", "[", "]") if "']'" in problem else ("mapping", "{", "}")
+        )
+        if token == "<stream end>":
+            return f"the {kind} opened with '{opening}'{at} is not closed with '{closing}'"
+        return (f"the {kind} opened with '{opening}'{at} expects ',' or '{closing}' here, found "
+                f"{what} (a missing '{closing}' or ',')")
+    if problem == "mapping values are not allowed here":
+        return ("a ':' that cannot start a value here: quote a value that holds ': ' "
+                "(\"a: b\"), or check this line's indentation")
+    if problem.startswith("found character '\\t'"):
+        return "a tab character: YAML indents with spaces only"
+    if "that cannot start any token" in problem:
+        char = problem.split("'")[1] if problem.count("'") >= 2 else "this character"
+        return f"a value cannot start with '{char}': quote it"
+    if problem == "found unexpected end of stream" and "quoted" in context:
+        return f"the quoted string{at} is not closed"
+    if problem.startswith("found unknown escape character"):
+        return (f"unknown escape {problem.rsplit(' ', 1)[-1]} in a double-quoted string: use "
+                "single quotes for text with backslashes")
+    if problem.startswith("found undefined alias"):
+        name = problem.rsplit(" ", 1)[-1].strip("'")
+        return f"the alias *{name} names no anchor &{name} defined above it"
+    if problem == "second occurrence" and "duplicate anchor" in context:
+        return f"{context.split(';')[0].replace('found duplicate', 'the')} is defined twice{at}"
+    if problem == "but found another document":
+        return "a second document ('---'): a deck is one YAML document"
+    if problem.startswith("could not determine a constructor for the tag"):
+        tag = problem.split("'")[1] if problem.count("'") >= 2 else "this tag"
+        tag = tag.replace("tag:yaml.org,2002:", "!!")
+        return f"the tag {tag} is not allowed: a deck holds text, numbers, lists and mappings"
+    if problem == "sequence entries are not allowed here":
+        return "a list item '-' cannot start here: start the list on its own line under its key"
+    if problem == "could not find expected ':'":
+        return f"a key without its ':'{at}"
+    if problem.startswith("expected the node content"):
+        return f"a value is expected here, found {what}"
+    text = problem
+    for name, words in _TOKENS.items():
+        if name.startswith("<"):
+            text = text.replace(f"'{name}'", words).replace(name, words)
+    return text + (f" ({context})" if context else "")
+
+
+def _yaml_issue(exc: Exception, text: str) -> tuple[str, int | None, int | None]:
+    """(rule, line, column) of a YAML error or a refused composition."""
+    if isinstance(exc, _Refused):
+        mark = exc.mark
+        return f"invalid YAML: {exc.rule}", mark.line + 1, mark.column + 1
+    if isinstance(exc, yaml.reader.ReaderError):
+        # a character YAML does not allow (a control character, U+FFFE...)
+        pos = max(0, min(int(exc.position), len(text)))
+        line = text.count("\n", 0, pos) + 1
+        column = pos - (text.rfind("\n", 0, pos) + 1) + 1
+        code = exc.character if isinstance(exc.character, int) else ord(str(exc.character)[:1] or "?")
+        char = chr(code) if 0 <= code < 0x110000 else "?"
+        kind = "a control character" if unicodedata.category(char) == "Cc" else "not a character"
+        return (f"invalid YAML: the character U+{code:04X} ({kind}) is not allowed in YAML text",
+                line, column)
+    problem = str(getattr(exc, "problem", None) or exc)
+    context = str(getattr(exc, "context", None) or "")
+    where = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
+    start = getattr(exc, "context_mark", None)
+    if start is where:
+        start = None
+    rule = "invalid YAML: " + _plain_yaml(problem, context, where, start)
+    if where is None:
+        return rule, None, None
+    return rule, where.line + 1, where.column + 1
 
 
 def _parse(text: str, src: _Source, record: bool = True, path0: tuple = ()):
     """YAML text -> plain values; on a YAML error, one issue and ``_FAILED``."""
-    loader = _Loader(text)
+    loader = None
     try:
+        loader = _Loader(text)  # the reader checks every character here
         node = loader.get_single_node()
         if node is None:
             return None
@@ -206,13 +406,18 @@ def _parse(text: str, src: _Source, record: bool = True, path0: tuple = ()):
             return text.strip()
         return _Builder(loader, src, record, path0).build(node)
     except _TooLarge:
-        rule, line = "the YAML expands to too many values (aliases?)", None
-    except yaml.YAMLError as exc:
-        rule, line = _yaml_rule(exc)
+        rule, line, column = (
+            f"invalid YAML: expands to more than {_MAX_NODES} values (aliases?)", None, None
+        )
+    except (yaml.YAMLError, _Refused) as exc:
+        rule, line, column = _yaml_issue(exc, text)
+    except RecursionError:  # pragma: no cover - the depth bound comes first
+        rule, line, column = f"invalid YAML: nests deeper than {MAX_YAML_DEPTH} levels", None, None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
     if record:
-        src.issues.append(Issue("", line, NO_VALUE, rule))
+        src.issues.append(Issue("", line, NO_VALUE, rule, column=column))
     else:
         src.add(path0, rule.replace("invalid YAML", "invalid value"))
     return _FAILED
@@ -222,6 +427,11 @@ def _parse(text: str, src: _Source, record: bool = True, path0: tuple = ()):
 # Overrides
 # --------------------------------------------------------------------------------------------
 def _apply_override(data, text: str, src: _Source):
+    if _SURROGATE.search(text):
+        # bytes of the command line that are not UTF-8 (Python keeps them as lone surrogates)
+        shown = text.partition("=")[0].encode("utf-8", "backslashreplace").decode("utf-8")
+        src.issues.append(Issue(shown, None, NO_VALUE, "an override must be UTF-8 text", FROM_OVERRIDE))
+        return data
     key, sep, value_text = text.partition("=")
     key = key.strip()
     segments = key.split(".") if key else []
@@ -534,7 +744,8 @@ def _cross_check(data: dict, validated: dict, src_: _Source) -> None:
         if name not in probes:
             src.add(("reference", "extrema", name), f"unknown probe (probes: {_known(probes)})")
             continue
-        dimension = _QUANTITY_DIMENSION.get(_get(probes[name], "quantity"))
+        quantity = _get(probes[name], "quantity")
+        dimension = _QUANTITY_DIMENSION.get(quantity) if isinstance(quantity, str) else None
         for k, entry in _items(entries):
             raw = _get(entry, "value")
             try:
@@ -568,7 +779,7 @@ def _check_available(data: dict, src: _Source) -> None:
     for i, contact in _items(data.get("contacts")):
         try:
             friction = float(_get(contact, "friction") or 0.0)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             continue  # reported by validation
         if friction > 0.0:
             gate("friction", ("contacts", i, "friction"))
@@ -706,15 +917,67 @@ def load_deck_text(
     return _load(text, Path(base_dir).resolve(), overrides, name, None)
 
 
+_BOMS = (
+    (codecs.BOM_UTF32_LE, "UTF-32"),  # before UTF-16: its mark starts with UTF-16's
+    (codecs.BOM_UTF32_BE, "UTF-32"),
+    (codecs.BOM_UTF16_LE, "UTF-16"),
+    (codecs.BOM_UTF16_BE, "UTF-16"),
+)
+
+
+def _position(data: bytes, pos: int) -> tuple[int, int]:
+    """1-based (line, column in characters) of byte offset ``pos`` of ``data``."""
+    start = data.rfind(b"\n", 0, pos) + 1
+    return data.count(b"\n", 0, pos) + 1, len(data[start:pos].decode("utf-8", "replace")) + 1
+
+
+def read_deck_text(path: Path) -> str:
+    """The text of deck file ``path``: UTF-8 (a UTF-8 byte order mark is allowed).
+
+    Raises
+    ------
+    DeckError
+        A missing file, a folder, a file that cannot be read or is larger than
+        :data:`MAX_DECK_BYTES`, bytes that are not text (NUL), text in UTF-16 or UTF-32, or bytes
+        that are not UTF-8 (the line and column of the first one).
+    """
+
+    shown = str(path).encode("utf-8", "backslashreplace").decode("utf-8")  # a name's bytes
+
+    def refuse(rule: str, line: int | None = None, column: int | None = None):
+        return DeckError([Issue("", line, NO_VALUE, f"{shown}: {rule}", column=column)])
+
+    try:
+        if path.is_dir():
+            raise refuse("is a folder, not a deck file")
+        with path.open("rb") as stream:
+            data = stream.read(MAX_DECK_BYTES + 1)
+    except FileNotFoundError:
+        raise refuse("no such deck file") from None
+    except ValueError:  # a NUL in the name
+        raise refuse("not a file name") from None
+    except OSError as exc:
+        raise refuse(f"cannot read the deck file ({exc.strerror or exc})") from None
+    if len(data) > MAX_DECK_BYTES:
+        raise refuse(f"the file is larger than {MAX_DECK_BYTES // 2**20} MiB: not a deck")
+    for bom, name in _BOMS:
+        if data.startswith(bom):
+            raise refuse(f"the file is {name} text: save it as UTF-8")
+    nul = data.find(b"\0")
+    if nul >= 0:
+        raise refuse("the file holds NUL bytes: binary data (or UTF-16 text), not a YAML deck",
+                     *_position(data, nul))
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line, column = _position(data, exc.start)
+        raise refuse(f"the file is not UTF-8 text (byte 0x{data[exc.start]:02x}): save it as UTF-8",
+                     line, column) from None
+
+
 def load_deck(path: str | Path, overrides: Sequence[str] = ()) -> Deck:
     """Read and validate the deck file ``path``, after applying ``KEY=VALUE`` ``overrides``."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        reason = getattr(exc, "strerror", None) or str(exc)
-        raise DeckError(
-            [Issue("", None, str(path), f"cannot read the deck file ({reason})")]
-        ) from None
+    text = read_deck_text(path)
     resolved = path.resolve()
     return _load(text, resolved.parent, overrides, path.stem, resolved)

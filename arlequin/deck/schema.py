@@ -55,6 +55,8 @@ from arlequin.deck.errors import (
 )
 from arlequin.deck.expr import Expression, compile_expression
 from arlequin.deck.types import (
+    MAX_INDEX,
+    RANGES,
     Acceleration,
     Force,
     Length,
@@ -73,8 +75,10 @@ from arlequin.deck.types import (
     choice,
     fail,
     flag,
+    in_range,
     integer,
     quantity,
+    range_problem,
 )
 from arlequin.deck.units import is_quantity_text, split_quantity, to_si, to_si_any
 
@@ -98,6 +102,13 @@ DEFAULT_FIELD_VARIABLES = ("displacement", "velocity", "stress")
 DEFAULT_FIELD_FRAMES = 50
 #: Tolerance on the sum of the coupling weights.
 WEIGHT_SUM_TOLERANCE = 1e-12
+#: Upper bounds of counts and coefficients (see also arlequin.deck.types.RANGES): beyond them a
+#: deck is not a model anyone means (32^3 Gauss points per overlap element, 1e15 steps).
+MAX_GAUSS = 32
+MAX_STEPS = 10**15
+MAX_EXTREMA = 10**6
+MAX_COEFFICIENT = 1e3
+MAX_STIFFNESS = 1e20
 
 __all__ = [
     "DEFAULT_FIELD_FRAMES",
@@ -112,6 +123,7 @@ __all__ = [
     "ConstraintSpec",
     "ContactSpec",
     "CouplingSpec",
+    "CheckpointSpec",
     "CraterSpec",
     "CylinderShapeSpec",
     "CylinderSpec",
@@ -172,9 +184,13 @@ def _vector(n: int, what: str):
 
 
 def _nonzero(v: tuple) -> tuple:
-    if not any(c != 0.0 for c in v):
-        raise fail("must be a non-zero vector", list(v))
+    # a direction is normalised with sqrt(x^2 + y^2 + z^2): its squares must not underflow to 0
+    if not any(abs(c) >= _MIN_DIRECTION for c in v):
+        raise fail(f"must be a non-zero vector (a component of magnitude >= {_MIN_DIRECTION:g})", list(v))
     return v
+
+
+_MIN_DIRECTION = 1e-12
 
 
 def _name(value):
@@ -234,6 +250,8 @@ Text = Annotated[str, BeforeValidator(_text)]
 FilePath = Annotated[Path, PlainValidator(_file), PlainSerializer(str)]
 Axis = choice("x", "y", "z")
 
+#: A non-negative dimensionless coefficient of a scheme (hourglass control, viscosity): O(1).
+Coefficient = quantity("dimensionless", ge=0.0, le=MAX_COEFFICIENT)
 Point = Annotated[tuple[Length, Length, Length], _vector(3, "lengths")]
 Direction = Annotated[
     tuple[Number, Number, Number], _vector(3, "numbers"), AfterValidator(_nonzero)
@@ -243,7 +261,10 @@ ForceVector = Annotated[tuple[Force, Force, Force], _vector(3, "forces")]
 AccelerationVector = Annotated[
     tuple[Acceleration, Acceleration, Acceleration], _vector(3, "accelerations")
 ]
-Cells = Annotated[tuple[integer(1), integer(1), integer(1)], _vector(3, "integers")]
+Cells = Annotated[
+    tuple[integer(1, MAX_INDEX), integer(1, MAX_INDEX), integer(1, MAX_INDEX)],
+    _vector(3, "integers"),
+]
 
 
 def _component(dimension: str):
@@ -262,9 +283,10 @@ def _component(dimension: str):
                     raise fail("unknown unit, and not a valid expression either", value) from None
                 raise fail(f"invalid expression: {exc}", value) from None
         try:
-            return to_si(value, dimension)
+            x = to_si(value, dimension)
         except UnitError as exc:
             raise fail(f"{exc.rule} or an expression", exc.value) from None
+        return in_range(x, dimension)
 
     return Annotated[
         float | Expression,
@@ -278,9 +300,10 @@ VelocityComponent = _component("velocity")
 
 def _any_quantity(value):
     try:
-        return to_si_any(value)[0]
+        x, dimension = to_si_any(value)
     except UnitError as exc:
         raise fail(exc.rule, exc.value) from None
+    return in_range(x, dimension or "dimensionless")
 
 
 AnyQuantity = Annotated[float, BeforeValidator(_any_quantity)]
@@ -383,7 +406,7 @@ def _history_from_deck(value, info) -> History:
             raise fail(exc.rule, exc.value, ("ramp",)) from None
         if not duration > 0:
             raise fail("must be > 0", duration, ("ramp",))
-        return History("ramp", duration=duration)
+        return History("ramp", duration=in_range(duration, "time", sub=("ramp",), positive=True))
     if isinstance(value, (list, tuple)):
         if not value:
             raise fail("a history table needs at least one [t, f] row", value)
@@ -402,6 +425,12 @@ def _history_from_deck(value, info) -> History:
                 f = to_si(row[1], "dimensionless")
             except UnitError as exc:
                 problems.add((i, 1), exc.rule, exc.value)
+                continue
+            bad = [(j, rule, x) for j, (x, dim) in enumerate(((t, "time"), (f, "dimensionless")))
+                   if (rule := range_problem(x, dim)) is not None]
+            for j, rule, x in bad:
+                problems.add((i, j), rule, x)
+            if bad:
                 continue
             if rows and not t > rows[-1][0]:
                 problems.add((i, 0), "table times must be strictly increasing", t)
@@ -622,24 +651,61 @@ def material_spec() -> Any:
 
 @functools.cache
 def material_adapter() -> TypeAdapter:
-    """The validator of :func:`material_spec` (``MaterialSpec.model_validate`` uses it)."""
+    """The validator of :func:`material_spec`: a material mapping -> the ``Spec`` of its model."""
     return TypeAdapter(material_spec())
 
 
 # --- parts -----------------------------------------------------------------------------------
+def _region_volume(region: RegionSpec) -> float | None:
+    """Volume (m^3) of a box, sphere or cylinder region; None for a mesh (read when built)."""
+    if region.box is not None:
+        return math.prod(hi - lo for lo, hi in zip(region.box.min, region.box.max, strict=True))
+    if region.sphere is not None:
+        return 4.0 / 3.0 * math.pi * region.sphere.radius**3
+    if region.cylinder is not None:
+        return math.pi * region.cylinder.radius**2 * region.cylinder.length
+    return None
+
+
 class BoxMeshSpec(BoxSpec):
-    """Generated structured hexahedral mesh of a box: ``cells`` per axis (>= 1)."""
+    """Generated structured hexahedral mesh of a box: ``cells`` per axis (>= 1).
+
+    The elements and nodes must be countable by int32 indices (:data:`MAX_INDEX`), and each
+    element edge at least the smallest length (1 nm): both are checked before anything is built.
+    """
 
     cells: Cells
+
+    @model_validator(mode="after")
+    def _check_size(self):
+        problems = Problems()
+        elements = math.prod(self.cells)
+        nodes = math.prod(c + 1 for c in self.cells)
+        if nodes > MAX_INDEX:
+            problems.add("cells", f"gives {elements:.3g} elements and {nodes:.3g} nodes, more than "
+                         f"the {MAX_INDEX} that int32 indices can count", list(self.cells))
+        smallest = RANGES["length"][1]
+        for axis, (lo, hi, n) in enumerate(zip(self.min, self.max, self.cells, strict=True)):
+            if (hi - lo) / n < smallest:
+                problems.add(("cells", axis), f"gives elements of {(hi - lo) / n:.3g} m along "
+                             f"{'xyz'[axis]}, below the smallest length {smallest:g} m", n)
+        problems.raise_any()
+        return self
 
 
 class MeshSpec(Spec):
     """An FE mesh: exactly one of ``box`` (generated) or ``file`` (read by meshio; ``scale``
-    multiplies its coordinates, e.g. 0.001 for a mesh written in mm)."""
+    multiplies its coordinates, e.g. 0.001 for a mesh written in mm).
+
+    ``without`` (only with ``box``): Regions whose holes the box has: the elements whose centroid
+    lies in any of them are removed, with the nodes no other element uses (a slab's FE zone
+    around its SPH core). A hole that removes every element is refused when the part is built.
+    """
 
     box: BoxMeshSpec | None = None
     file: FilePath | None = None
     scale: Positive = 1.0
+    without: tuple[RegionSpec, ...] = ()
 
     @property
     def kind(self) -> str:
@@ -652,6 +718,8 @@ class MeshSpec(Spec):
         kind = _exactly_one(self, ("box", "file"), problems)
         if kind == "box" and "scale" in self.model_fields_set:
             problems.add("scale", "only with file")
+        if kind == "file" and self.without:
+            problems.add("without", "only with box (cut the hole in the mesh file itself)")
         problems.raise_any()
         return self
 
@@ -663,15 +731,15 @@ class FEPartSpec(Spec):
     material: Name
     mesh: MeshSpec
     element: choice("hex8_reduced", "hex8_full") = "hex8_reduced"
-    hourglass: NonNegative = 0.05
+    hourglass: Coefficient = 0.05
 
 
 class ViscositySpec(Spec):
     """Artificial viscosity coefficients (Monaghan): ``linear`` (alpha), ``quadratic`` (beta)."""
 
     # defaults: arlequin.sph.zone.DEFAULT_VISCOSITY (the usual magnitudes of explicit shock codes)
-    linear: NonNegative = 0.06
-    quadratic: NonNegative = 1.5
+    linear: Coefficient = 0.06
+    quadratic: Coefficient = 1.5
 
 
 class SPHPartSpec(Spec):
@@ -685,8 +753,21 @@ class SPHPartSpec(Spec):
     # h = spacing was the most accurate and the cheapest on the bar, corners stay invertible
     smoothing: quantity("dimensionless", ge=0.75, le=2.0) = 1.0
     kernel: choice("cubic_spline", "wendland_c2") = "cubic_spline"
-    hourglass: NonNegative = 1.0
+    hourglass: Coefficient = 1.0
     viscosity: ViscositySpec = ViscositySpec()
+
+    @model_validator(mode="after")
+    def _check_count(self):
+        # the lattice is sized before it is built: refuse a count that int32 cannot index
+        volume = _region_volume(self.region)
+        if volume is not None and volume / self.spacing**3 > MAX_INDEX:
+            raise fail(
+                f"gives about {volume / self.spacing**3:.3g} particles in its region, more than "
+                f"the {MAX_INDEX} that int32 indices can count",
+                self.spacing,
+                ("spacing",),
+            )
+        return self
 
 
 class OgiveSpec(Spec):
@@ -790,7 +871,7 @@ class CouplingSpec(Spec):
     parts: PartPair
     overlap: RegionSpec | None = None
     weights: dict[Name, quantity("dimensionless", ge=0.0, le=1.0)] | None = None
-    gauss: integer(2) | None = None
+    gauss: integer(2, MAX_GAUSS) | None = None
     operator: choice("h1", "l2") = "h1"
     length: PositiveLength | None = None
 
@@ -921,6 +1002,8 @@ def _stiffness(value):
         raise fail('must be "auto" or a number > 0', value) from None
     if not x > 0:
         raise fail('must be "auto" or a number > 0', x)
+    if x > MAX_STIFFNESS:
+        raise fail(f'must be "auto" or a number <= {MAX_STIFFNESS:g} (N/m)', x)
     return x
 
 
@@ -942,9 +1025,9 @@ class TimeSpec(Spec):
     """
 
     end: PositiveTime
-    safety: Positive = 0.9
+    safety: quantity("dimensionless", ge=1e-6, le=100.0) = 0.9
     dt: PositiveTime | None = None
-    max_steps: integer(1) | None = None
+    max_steps: integer(1, MAX_STEPS) | None = None
     subcycling: flag() = False
 
 
@@ -1015,7 +1098,7 @@ class ExtremumSpec(Spec):
     """The first ``count`` extrema of probe ``probe`` (written to extrema.csv)."""
 
     probe: Name
-    count: integer(1)
+    count: integer(1, MAX_EXTREMA)
 
 
 class EnergySpec(Spec):
@@ -1033,6 +1116,13 @@ class CraterSpec(Spec):
     damage_threshold: quantity("dimensionless", gt=0.0, le=1.0) = 0.9
 
 
+class CheckpointSpec(Spec):
+    """Checkpoints of the whole run state (``checkpoint-<step>.npz`` in the output folder, the
+    newest kept), one every ``every`` s of simulated time, for ``arlequin run --restart``."""
+
+    every: PositiveTime
+
+
 class OutputSpec(Spec):
     """What a run writes. ``fields`` null writes no field frames."""
 
@@ -1041,6 +1131,7 @@ class OutputSpec(Spec):
     extrema: tuple[ExtremumSpec, ...] = ()
     energy: EnergySpec = EnergySpec()
     crater: CraterSpec | None = None
+    checkpoint: CheckpointSpec | None = None
 
     @model_validator(mode="before")
     @classmethod

@@ -14,6 +14,7 @@ Numeric types accept a number in SI or a string with a unit of the right dimensi
 from __future__ import annotations
 
 import math
+from types import MappingProxyType
 from typing import Annotated, Literal
 
 from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, ValidationError
@@ -26,6 +27,8 @@ __all__ = [
     "Acceleration",
     "Force",
     "Length",
+    "MAX_INDEX",
+    "RANGES",
     "MaterialSpec",
     "NonNegative",
     "NonNegativeLength",
@@ -43,8 +46,10 @@ __all__ = [
     "choice",
     "fail",
     "flag",
+    "in_range",
     "integer",
     "quantity",
+    "range_problem",
     "with_error",
 ]
 
@@ -98,10 +103,6 @@ def with_error(
 # --------------------------------------------------------------------------------------------
 # Value types
 # --------------------------------------------------------------------------------------------
-def _num(x: float) -> str:
-    return f"{x:g}"
-
-
 def _bounds_rule(gt, ge, lt, le) -> str:
     lo, lo_in = (ge, True) if ge is not None else (gt, False)
     hi, hi_in = (le, True) if le is not None else (lt, False)
@@ -112,8 +113,58 @@ def _bounds_rule(gt, ge, lt, le) -> str:
     return f"must be {'<=' if hi_in else '<'} {_num(hi)}"
 
 
+#: The physical range of every deck number, by dimension: (largest magnitude, smallest positive
+#: value of a key that must be > 0, the SI unit, why). A deck value outside it is refused when the
+#: deck is read: it is far outside any physical model (or its products overflow float64), and
+#: what it would size (steps, particles, cells) could not be built.
+RANGES = MappingProxyType(
+    {
+        "dimensionless": (1e12, 1e-12, "", "a coefficient beyond 1e12 is not physical"),
+        "length": (1e5, 1e-9, "m", "100 km at most, 1 nm at least"),
+        "time": (1e6, 1e-15, "s", "11.6 days at most, 1 fs at least"),
+        "mass": (1e15, 1e-12, "kg", "1e15 kg at most, 1 ng at least"),
+        "pressure": (1e13, 1e-3, "Pa", "ten times the stiffness of diamond at most"),
+        "density": (1e5, 1e-3, "kg/m^3", "four times the densest element at most"),
+        "velocity": (3e8, 0.0, "m/s", "the speed of light at most"),
+        "acceleration": (1e15, 0.0, "m/s^2", "1e15 m/s^2 at most"),
+        "force": (1e15, 0.0, "N", "1e15 N at most"),
+        "energy": (1e18, 0.0, "J", "1e18 J at most"),
+    }
+)
+
+
+def _num(x: float) -> str:
+    return f"{x:g}"
+
+
+def range_problem(x: float, dimension: str, positive: bool = False) -> str | None:
+    """The rule that SI value ``x`` of ``dimension`` breaks in :data:`RANGES`, or None.
+
+    ``positive``: the key must be > 0, so that a value below the smallest positive one is refused
+    too (a spacing of 1e-300 m, a time step of 5e-324 s).
+    """
+    hi, lo, unit, why = RANGES[dimension]
+    unit = f" {unit}" if unit else ""
+    if abs(x) > hi:
+        bound = f"<= {_num(hi)}" if x > 0 or positive else f">= {_num(-hi)}"
+        return f"must be {bound}{unit} ({why})"
+    if positive and 0.0 < x < lo:
+        return f"must be >= {_num(lo)}{unit} ({why})"
+    return None
+
+
+def in_range(x: float, dimension: str, value: object = NO_VALUE, sub: tuple = (),
+             positive: bool = False) -> float:
+    """``x`` if it lies in the physical range of ``dimension``, else the deck error."""
+    rule = range_problem(x, dimension, positive)
+    if rule is not None:
+        raise fail(rule, x if value is NO_VALUE else value, sub)
+    return x
+
+
 def quantity(dimension: str, gt=None, ge=None, lt=None, le=None):
-    """float in SI of ``dimension``, with optional bounds (checked after conversion)."""
+    """float in SI of ``dimension``, with optional bounds (checked after conversion), and always
+    within the physical range of the dimension (:data:`RANGES`)."""
 
     def convert(value):
         try:
@@ -122,26 +173,35 @@ def quantity(dimension: str, gt=None, ge=None, lt=None, le=None):
             raise fail(exc.rule, exc.value) from None
 
     metadata: list = [BeforeValidator(convert)]
-    if any(b is not None for b in (gt, ge, lt, le)):
-        rule = _bounds_rule(gt, ge, lt, le)
+    positive = gt is not None and gt >= 0.0
+    rule = _bounds_rule(gt, ge, lt, le) if any(b is not None for b in (gt, ge, lt, le)) else ""
 
-        def check(x: float) -> float:
-            if (
-                (gt is not None and not x > gt)
-                or (ge is not None and not x >= ge)
-                or (lt is not None and not x < lt)
-                or (le is not None and not x <= le)
-            ):
-                raise fail(rule, x)
-            return x
+    def check(x: float) -> float:
+        if (
+            (gt is not None and not x > gt)
+            or (ge is not None and not x >= ge)
+            or (lt is not None and not x < lt)
+            or (le is not None and not x <= le)
+        ):
+            raise fail(rule, x)
+        return in_range(x, dimension, positive=positive)
 
-        metadata.append(AfterValidator(check))
+    metadata.append(AfterValidator(check))
     return Annotated[(float, *metadata)]
 
 
-def integer(ge: int | None = None):
-    """int, also from a float or a unit-less string of an integral value; optional lower bound."""
-    rule = "must be an integer" + (f" >= {ge}" if ge is not None else "")
+#: Largest count of nodes, elements or particles: indices are int32 (connectivity, neighbours).
+MAX_INDEX = 2**31 - 1
+
+
+def integer(ge: int | None = None, le: int | None = None):
+    """int, also from a float or a unit-less string of an integral value; optional bounds."""
+    rule = "must be an integer" + (
+        f" in [{ge}, {le}]" if ge is not None and le is not None
+        else f" >= {ge}" if ge is not None
+        else f" <= {le}" if le is not None
+        else ""
+    )
 
     def convert(value):
         n = None
@@ -157,8 +217,12 @@ def integer(ge: int | None = None):
             except UnitError:
                 x = math.nan
             n = int(x) if math.isfinite(x) and x.is_integer() else None
-        if n is None or (ge is not None and n < ge):
+        if n is None:
             raise fail(rule, value)
+        if ge is not None and n < ge:
+            raise fail(f"must be an integer >= {ge}", value)
+        if le is not None and n > le:
+            raise fail(f"must be an integer <= {le}", value)
         return n
 
     return Annotated[int, BeforeValidator(convert)]
@@ -220,7 +284,6 @@ class MaterialSpec(Spec):
     ``Spec`` with ``model: Literal["<its deck name>"]`` and its own keys; a deck material is
     validated against the discriminated union of those classes
     (:func:`arlequin.deck.schema.material_spec`), which picks the class by ``model``.
-    ``MaterialSpec.model_validate(data)`` does the same; on a subclass it validates that class.
 
     Attributes
     ----------
@@ -232,12 +295,3 @@ class MaterialSpec(Spec):
 
     model: str
     density: PositiveDensity
-
-    @classmethod
-    def model_validate(cls, obj, **kwargs):
-        """Validate ``obj`` as the material of its ``model`` (on the base) or as ``cls``."""
-        if cls is not MaterialSpec:
-            return super().model_validate(obj, **kwargs)
-        from arlequin.deck.schema import material_adapter  # the schema imports this module
-
-        return material_adapter().validate_python(obj, **kwargs)

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 import re
-from decimal import Decimal, InvalidOperation
+from decimal import Decimal, DecimalException, InvalidOperation
 from types import MappingProxyType
 
 import pint
@@ -59,8 +59,15 @@ _QUANTITY = re.compile(
 )
 
 
+#: Longest text read as a quantity; longer text is not one (and the pattern's backtracking stays
+#: cheap on huge strings).
+MAX_QUANTITY_TEXT = 100
+
+
 def split_quantity(text: str) -> tuple[Decimal, str] | None:
     """``"36 mm"`` -> (Decimal('36'), 'mm'); ``"0.5"`` -> (Decimal('0.5'), ''); else None."""
+    if len(text) > MAX_QUANTITY_TEXT:
+        return None
     match = _QUANTITY.match(text)
     if match is None:
         return None
@@ -87,6 +94,15 @@ def _parse_unit(text: str):
     return unit if isinstance(unit, pint.Unit) else None
 
 
+def _scaled(number: Decimal, factor: Decimal, value: object) -> float:
+    """number x factor as a finite float (an exponent beyond Decimal's range is not finite)."""
+    try:
+        x = float(number * factor)
+    except DecimalException:
+        raise UnitError("must be finite (the number is beyond the float range)", value) from None
+    return _check_finite(x, value)
+
+
 def _factor(unit, target) -> Decimal:
     # pint gives the factor as a float; its shortest repr is the decimal factor (1e-3 for mm).
     return Decimal(repr(float(ureg.Quantity(1.0, unit).to(target).magnitude)))
@@ -96,6 +112,15 @@ def _check_finite(x: float, value: object) -> float:
     if not math.isfinite(x):
         raise UnitError("must be finite", value)
     return x
+
+
+def _plain_number(value: int | float) -> float:
+    """A YAML number as a finite float (an integer beyond the float range is not finite)."""
+    try:
+        x = float(value)
+    except OverflowError:
+        raise UnitError("must be finite (the number is beyond the float range)", value) from None
+    return _check_finite(x, value)
 
 
 def to_si(value: object, dimension: str) -> float:
@@ -121,7 +146,7 @@ def to_si(value: object, dimension: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, str)):
         raise UnitError(rule, value)
     if isinstance(value, (int, float)):
-        return _check_finite(float(value), value)
+        return _plain_number(value)
     parts = split_quantity(value)
     if parts is None:
         raise UnitError(rule, value)
@@ -134,7 +159,7 @@ def to_si(value: object, dimension: str) -> float:
     target = _SI_UNIT[dimension]
     if unit.dimensionality != target.dimensionality:
         raise UnitError(f"must be {phrase}", value)
-    return _check_finite(float(number * _factor(unit, target)), value)
+    return _scaled(number, _factor(unit, target), value)
 
 
 def to_si_any(value: object) -> tuple[float, str | None]:
@@ -146,7 +171,7 @@ def to_si_any(value: object) -> tuple[float, str | None]:
     if isinstance(value, bool) or not isinstance(value, (int, float, str)):
         raise UnitError("must be a number or a string with a unit", value)
     if isinstance(value, (int, float)):
-        return _check_finite(float(value), value), "dimensionless"
+        return _plain_number(value), "dimensionless"
     parts = split_quantity(value)
     if parts is None:
         raise UnitError("must be a number or a string with a unit", value)
@@ -158,7 +183,7 @@ def to_si_any(value: object) -> tuple[float, str | None]:
         raise UnitError(f'unknown unit "{unit_text}"', value)
     for name, target in _SI_UNIT.items():
         if unit.dimensionality == target.dimensionality:
-            return _check_finite(float(number * _factor(unit, target)), value), name
+            return _scaled(number, _factor(unit, target), value), name
     base = ureg.Quantity(1.0, unit).to_base_units()
     factor = Decimal(repr(float(base.magnitude)))
-    return _check_finite(float(number * factor), value), None
+    return _scaled(number, factor, value), None

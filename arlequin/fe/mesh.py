@@ -94,6 +94,30 @@ def box_mesh(lo, hi, cells) -> tuple[np.ndarray, np.ndarray]:
     return X, conn
 
 
+def drop_elements(X: np.ndarray, conn: np.ndarray, keep: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Keep the elements where ``keep`` (n_elements,) bool is True and the nodes they use.
+
+    The kept elements and nodes stay in their original order; nodes are renumbered
+    consecutively and the connectivity remapped, so no node is left without an element.
+
+    Returns
+    -------
+    X : (n_kept_nodes, 3) float64, m.
+    conn : (n_kept_elements, 8) int32.
+    new_id : (n_nodes,) int64, the new index of each old node, -1 for a removed one (to map
+        node sets).
+    """
+    keep = np.asarray(keep, dtype=bool)
+    if keep.shape != (conn.shape[0],):
+        raise MeshError(f"drop_elements: keep has shape {keep.shape}, expected ({conn.shape[0]},)")
+    kept = np.asarray(conn, dtype=np.int64)[keep]
+    used = np.zeros(X.shape[0], dtype=bool)
+    used[kept.ravel()] = True
+    new_id = np.full(X.shape[0], -1, dtype=np.int64)
+    new_id[used] = np.arange(np.count_nonzero(used))
+    return np.ascontiguousarray(X[used]), new_id[kept].astype(np.int32), new_id
+
+
 def corner_jacobians(X: np.ndarray, conn: np.ndarray) -> np.ndarray:
     """Jacobian determinant of the trilinear map at the 8 corners of every element, (ne, 8).
 

@@ -19,6 +19,7 @@ from arlequin.fe import kernels as K
 from arlequin.fe.hex8 import gauss_rule, shape_functions
 from arlequin.fe.mesh import MeshError, corner_jacobians, node_element_csr
 from arlequin.materials.base import Material
+from arlequin.model.zone import copy_into
 
 ELEMENTS = ("hex8_reduced", "hex8_full")
 
@@ -350,6 +351,20 @@ class FEZone:
     def sizes(self) -> dict[str, int]:
         """{"nodes": nn, "elements": ne} (zone interface)."""
         return {"nodes": self.n_nodes, "elements": self.n_elements}
+
+    #: the arrays a run changes that are read before the next internal_forces call rewrites
+    #: them: the material history, and F, P, psi, Q of the last call (the stress field, the
+    #: strain and hourglass energies of the sample at the top of a step); detF and fe are read
+    #: only after the call that rewrites them
+    STATE = ("F", "P", "psi", "state", "Q")
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """The zone's own arrays of :data:`STATE` (zone interface; a checkpoint writes them)."""
+        return {k: getattr(self, k) for k in self.STATE}
+
+    def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        """Copy the :data:`STATE` arrays back in place (zone interface)."""
+        copy_into(self, arrays, self.STATE, "FE zone")
 
 
 def inverted_message(element: int, det: float) -> str:

@@ -11,12 +11,13 @@ from __future__ import annotations
 
 from arlequin.deck import DeckError
 from arlequin.materials import build_material
-from arlequin.model import timestep
+from arlequin.model import resources, timestep
 from arlequin.model.constraints import apply_constraints, initial_velocities
 from arlequin.model.couplings import build_couplings
 from arlequin.model.loads import build_loads
 from arlequin.model.overlaps import resolve_overlaps
 from arlequin.model.probes import build_probes
+from arlequin.model.sanity import scale_warnings
 from arlequin.model.state import Model
 from arlequin.model.zones import build_zones, part_geometries, unit_weights
 
@@ -30,6 +31,7 @@ def build_model(deck) -> Model:
     """Build every array the solver needs from a validated deck."""
     problems: list = []
     warnings: list[str] = []
+    resources.check(deck)                                           # 0. memory: refuse what cannot fit
     materials = build_materials(deck)
     geoms = part_geometries(deck)                                   # 1. points of every part
     weights = unit_weights(geoms, deck)
@@ -49,5 +51,6 @@ def build_model(deck) -> Model:
     substeps, subcycled = 1, {}
     if deck.time.subcycling:
         substeps, n_steps, subcycled = timestep.subcycle(deck, zones, couplings, prescribed, zone_dts, dt, n_steps)
+    scale_warnings(deck, geoms, zones, dt, n_steps, warnings)       # 10. a length-scale slip?
     return Model(zones, couplings, prescribed, loads, gravity, probes, dt_stable, dt, n_steps, warnings,
                  substeps, contacts, subcycled)

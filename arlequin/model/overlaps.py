@@ -33,7 +33,7 @@ class Overlap:
 
 
 def _empty_elements(deck, path, fe, sph, g_fe, g_sph, elems, parts_in, centroids):
-    owner, _ = geometry.point_in_hexahedra(g_sph.X[parts_in], g_fe.X, g_fe.conn[elems])
+    owner = geometry.locate_points(g_sph.X[parts_in], g_fe.X, g_fe.conn[elems])
     empty = np.setdiff1d(np.arange(elems.size), owner[owner >= 0])
     if not empty.size:
         return None
@@ -60,7 +60,7 @@ def resolve_overlaps(deck, geoms: dict, weights: dict) -> list[Overlap]:
             parts_in = np.nonzero(reg.contains(g_sph.X))[0]
         else:
             elems = np.nonzero(g_sph.region.contains(centroids))[0]
-            owner, _ = geometry.point_in_hexahedra(g_sph.X, g_fe.X, g_fe.conn)
+            owner = geometry.locate_points(g_sph.X, g_fe.X, g_fe.conn)
             parts_in = np.nonzero(owner >= 0)[0]
         path = f"couplings.{ci}.overlap"
         if elems.size and parts_in.size:

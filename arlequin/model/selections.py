@@ -30,8 +30,7 @@ class MeshRegion:
     conn: np.ndarray
 
     def contains(self, p):
-        e, _ = geometry.point_in_hexahedra(p, self.X, self.conn)
-        return e >= 0
+        return geometry.locate_points(p, self.X, self.conn) >= 0
 
     def bounds(self):
         return self.X.min(axis=0), self.X.max(axis=0)

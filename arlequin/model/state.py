@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from arlequin.model.zone import ZonePhysics
+from arlequin.model.zone import ZonePhysics, copy_into
 
 
 @dataclass
@@ -72,6 +72,21 @@ class ZoneState:
     @property
     def n(self) -> int:
         return self.X.shape[0]
+
+    #: the per-run arrays of a zone saved in a checkpoint (the rest is rebuilt from the deck)
+    STATE_FIELDS = ("u", "v", "a", "f_int", "f_ext", "mass", "minv", "free")
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """The zone's arrays and its physics' history (keys ``physics.<name>``) for a checkpoint."""
+        out = {k: getattr(self, k) for k in self.STATE_FIELDS}
+        out.update({f"physics.{k}": a for k, a in self.physics.state_arrays().items()})
+        return out
+
+    def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        """Copy a checkpoint's arrays back in place (:func:`copy_into` checks names and shapes)."""
+        copy_into(self, {k: arrays[k] for k in self.STATE_FIELDS if k in arrays}, self.STATE_FIELDS,
+                  self.name)
+        self.physics.load_state_arrays({k[8:]: a for k, a in arrays.items() if k.startswith("physics.")})
 
     @classmethod
     def at_rest(cls, name: str, kind: str, physics: ZonePhysics, X: np.ndarray, mass: np.ndarray,

@@ -64,7 +64,10 @@ class ZonePhysics(Protocol):
 
     # ------------------------------------------------------------------ outputs
     def field_mesh(self) -> tuple[str, np.ndarray | None]:
-        """("hexahedron", conn (ne, 8) int32) or ("points", None): the cells of the fields."""
+        """The cells of the fields: ("hexahedron", conn (ne, 8) int32) or ("points", None) on the
+        zone's own points, or ("triangle", tris (nt, 3) int32) on points of the zone's own
+        choosing (a rigid body's surface), which the zone then gives by
+        :meth:`SurfaceFields.field_points`."""
 
     def field(self, name: str) -> tuple[str, np.ndarray] | None:
         """("cell" | "node", array) of a material field the zone holds: "stress" ((m, 6) Cauchy
@@ -72,3 +75,40 @@ class ZonePhysics(Protocol):
 
     def sizes(self) -> dict[str, int]:
         """Counts for summary.json and validate, e.g. {"nodes": .., "elements": ..}."""
+
+    # ------------------------------------------------------------------ checkpoint
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """Every array of the physics that changes during a run and that the next step or the
+        next sample reads (material history, last-call buffers, bonds), by name, for a
+        checkpoint (arlequin/stepping/checkpoint.py). The arrays may be the zone's own: the
+        caller writes them before the next step. Empty for a zone with no history."""
+
+    def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        """Copy the arrays of :meth:`state_arrays` back in place (same names, shapes and types),
+        so that the run goes on bit for bit; raise ValueError on a missing name or a shape."""
+
+
+@runtime_checkable
+class SurfaceFields(Protocol):
+    """What a zone whose :meth:`ZonePhysics.field_mesh` is "triangle" provides besides: the points
+    of its field block. (Zones whose fields live on their own points, FE and SPH, need not.)"""
+
+    def field_points(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(points (nb, 3) m, source (nb,) int64): the reference coordinates of the field block's
+        points, given the zone's reference points X (n, 3), and for each the zone point whose
+        displacement, velocity, acceleration and node fields it shows (a rigid translation:
+        block row i shows zone row source[i])."""
+
+
+def copy_into(owner, arrays: dict[str, np.ndarray], names, where: str) -> None:
+    """``owner.<name>[...] = arrays[name]`` for each name, in place (the kernels hold no copy, but
+    views and other objects may share these arrays); ValueError on a missing name, another
+    shape or another kind of number."""
+    for name in names:
+        if name not in arrays:
+            raise ValueError(f"{where}: the checkpoint has no array {name!r}")
+        dst, src = getattr(owner, name), np.asarray(arrays[name])
+        if src.shape != dst.shape or src.dtype.kind != dst.dtype.kind:
+            raise ValueError(f"{where}: checkpoint array {name!r} is {src.dtype}{list(src.shape)}, "
+                             f"the model's {dst.dtype}{list(dst.shape)}")
+        np.copyto(dst, src)

@@ -19,7 +19,7 @@ from arlequin.deck import DeckError
 from arlequin.deck.errors import NO_VALUE
 from arlequin.fe.hex8 import shape_functions
 from arlequin.fe.kernels import lumped_masses
-from arlequin.fe.mesh import box_mesh, read_mesh
+from arlequin.fe.mesh import MeshError, box_mesh, drop_elements, read_mesh
 from arlequin.fe.zone import FEZone
 from arlequin.model import geometry, selections
 from arlequin.model.state import ZoneState
@@ -56,8 +56,20 @@ def fe_geometry(name, part, deck, problems) -> PartGeometry:
     if box is not None:
         X, conn = box_mesh(selections.vector(box.min), selections.vector(box.max), [int(c) for c in box.cells])
         sets = {}
+        if part.mesh.without:  # holes: drop the elements whose centroid lies in a region
+            centroids = X[conn].mean(axis=1)
+            hole = np.zeros(conn.shape[0], dtype=bool)
+            for reg in part.mesh.without:
+                hole |= selections.region(reg, deck.base_dir).contains(centroids)
+            if hole.all():
+                raise DeckError([deck.issue(f"parts.{name}.mesh.without", NO_VALUE,
+                                            f"removes all {conn.shape[0]} elements of the box")])
+            X, conn, _ = drop_elements(X, conn, ~hole)
     else:
-        X, conn, sets = read_mesh(str(deck.base_dir / part.mesh.file), float(part.mesh.scale))
+        try:
+            X, conn, sets = read_mesh(str(deck.base_dir / part.mesh.file), float(part.mesh.scale))
+        except MeshError as err:  # wrong cell types, inverted elements, unreadable: the user's file
+            raise DeckError([deck.issue(f"parts.{name}.mesh.file", part.mesh.file, str(err))]) from None
     return PartGeometry(X=X, spacing=_min_edge(X, conn), conn=conn, sets=sets)
 
 

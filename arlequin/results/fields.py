@@ -1,28 +1,37 @@
 """Field frames: ``fields.h5`` (HDF5, h5py) + ``fields.xdmf`` (XDMF 3), a ParaView time series.
 
-Open ``fields.xdmf`` in ParaView (reader "Xdmf3 Reader S" / "XDMF Reader"); each block (FE mesh
-of hexahedra, SPH particles as vertices) is one temporal collection. The geometry is the
-*reference* configuration, written once; the ``displacement`` variable (if requested) is a node
-vector, so "Warp By Vector" (scale 1) shows the deformed shape. Writing current coordinates per
-frame would double the file for a view ParaView gets from one filter, and the reference
-configuration is what a total-Lagrangian result is expressed on. Symmetric tensors (6
-components) are stored in the order ``xx, yy, zz, xy, yz, xz`` (VTK's symmetric-tensor order) with
-``AttributeType="Tensor6"``; ParaView's Xdmf3 readers pass them through and label them
-XX YY ZZ XY YZ XZ. The legacy "XDMF Reader" (Xdmf2) instead expands Tensor6 to 3x3 in the order
-xx xy xz yy yz zz: use the Xdmf3 readers, or ``tensor6_type="Matrix"``, which every reader passes
-through unchanged. (Checked with ParaView 5.11: all three readers return every frame's values
-bit for bit, hexahedra as VTK_HEXAHEDRON, particles as one VTK_POLY_VERTEX cell each, also
-for runs killed half-way.)
+Open ``fields.xdmf`` in ParaView (any of its XDMF readers) or pyvista; each block (FE mesh of
+hexahedra, SPH particles as vertices, a rigid body's triangulated surface) is one temporal
+collection, shown as one block of a multiblock data set. meshio's ``TimeSeriesReader`` reads the
+last collection of a file only, so every block also gets a file of its own,
+``fields.<block>.xdmf`` (same HDF5 data, one temporal collection): meshio reads each part from it.
+
+The geometry is the *reference* configuration, written once; the ``displacement`` variable (if
+requested) is a node vector, so "Warp By Vector" (scale 1) shows the deformed shape. Writing
+current coordinates per frame would double the file for a view ParaView gets from one filter, and
+the reference configuration is what a total-Lagrangian result is expressed on. A rigid body's
+block is its surface at t = 0, and its displacement is the body's translation at every vertex, so
+the warped surface moves with the body.
+
+Symmetric tensors (declared with 6 components, given in the order ``xx yy zz xy yz xz``) are
+*stored* as full 3x3 tensors, 9 components in row-major order ``xx xy xz yx yy yz zx zy zz``, with
+``AttributeType="Tensor"``. XDMF's ``Tensor6`` has no order every reader agrees on: VTK's
+``vtkXdmfReader`` (ParaView's "XDMF Reader", pyvista) expands it to 3x3 assuming
+``xx xy xz yy yz zz``, while the Xdmf3 readers pass the 6 values through under VTK's labels
+XX YY ZZ XY YZ XZ; a 9-component ``Tensor`` is read the same, and labelled right, by all of them
+and by meshio, for 1.5 times the bytes of the tensor.
 
 HDF5 layout (``fields.h5``)::
 
     /                            attrs: fields_format, run_id, + the metadata (strings)
-    /mesh/<block>                attrs: kind ("hexahedron" | "points")
+    /mesh/<block>                attrs: kind ("hexahedron" | "triangle" | "points")
     /mesh/<block>/points         (n, 3) float64, reference coordinates (m)
-    /mesh/<block>/connectivity   (ne, 8) int32, VTK hexahedron order | (n, 1) int32 for points
+    /mesh/<block>/connectivity   (ne, 8) int32, VTK hexahedron order | (nt, 3) int32 triangles,
+                                 counter-clockwise seen from outside | (n, 1) int32 for points
     /frames                      attrs: segment, first_frame, capacity, run_id
     /frames/time                 (capacity,) float64 (s); NaN until that frame is complete
-    /frames/<block>/<var>        attrs: center ("node" | "cell"), components
+    /frames/<block>/<var>        attrs: center ("node" | "cell"), components (stored: 1, 3, 9),
+                                 symmetric (1 for a symmetric tensor stored as 9)
     /frames/<block>/<var>/<k>    (rows,) or (rows, c): frame k (global index, 6 digits)
 
 Crash safety (a run killed at any moment, SIGKILL included). HDF5 does not journal: a file whose
@@ -40,8 +49,10 @@ unreadable. So the metadata is never rewritten while frames are written:
   included; and frames stored as slabs of one growing dataset are read whole by ParaView's Xdmf3
   reader for every time step, hyperslab or not.)
 * Per frame: data datasets, ``flush``, then ``time[k]``, ``flush`` (and fsync with
-  ``fsync=True``). Only then is the XDMF rewritten (temporary file, fsync, ``os.replace``) with
-  frame ``k`` added. The XDMF lists completed frames only; ``time`` marks them in the HDF5 too.
+  ``fsync=True``). Only then are the XDMF files rewritten (temporary file, fsync, ``os.replace``)
+  with frame ``k`` added, ``fields.xdmf`` first (fsync'ed with ``fsync=True``), then each
+  ``fields.<block>.xdmf`` (not fsync'ed until ``close``). An XDMF lists completed frames only;
+  ``time`` marks them in the HDF5 too.
 * Frame 0 .. capacity-1 live in ``fields.h5`` (with the mesh); if a run writes more frames than
   ``expected_frames``, further segments ``fields-001.h5``, ``fields-002.h5``, ... are made the same
   way. Pass ``expected_frames`` to keep everything in one file.
@@ -49,8 +60,9 @@ unreadable. So the metadata is never rewritten while frames are written:
   run goes on (the metadata they read does not change).
 
 Cost: creating a segment is ~0.1 ms per dataset (capacity x variables); a frame costs the raw
-writes plus two HDF5 flushes and one small XDMF rewrite (the XDMF grows ~0.4 kB per block and
-variable per frame and is rewritten whole each frame).
+writes plus two HDF5 flushes and 1 + (blocks) small XDMF rewrites (``fields.xdmf`` grows ~0.4 kB
+per block and variable per frame and is rewritten whole each frame; the per-block files together
+as much again).
 """
 
 from __future__ import annotations
@@ -69,17 +81,33 @@ import h5py
 import numpy as np
 
 from arlequin.results.summary import TMP_PREFIX, atomic_write_bytes
+from arlequin.results.tables import output_error
 
 H5_NAME = "fields.h5"
 XDMF_NAME = "fields.xdmf"
-FIELDS_FORMAT = "arlequin-fields/1"
+FIELDS_FORMAT = "arlequin-fields/2"  # 2: tensors stored as 9 components, triangle blocks
 #: Frames per segment when ``expected_frames`` is not given, and the most per segment.
 DEFAULT_CAPACITY = 64
 MAX_CAPACITY = 2048
 
 _NAME_RE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.+-]*$")
-_ATTRIBUTE_TYPE = {1: "Scalar", 3: "Vector", 6: "Tensor6", 9: "Tensor"}
+_ATTRIBUTE_TYPE = {1: "Scalar", 3: "Vector", 9: "Tensor"}  # by stored components
+_COMPONENTS = (1, 3, 6, 9)  # declared: 6 is a symmetric tensor, stored as 9
+#: Column j of the stored 3x3 row-major tensor is column SYM_TO_FULL[j] of xx yy zz xy yz xz.
+SYM_TO_FULL = np.array([0, 3, 5, 3, 1, 4, 5, 4, 2], dtype=np.intp)
+_CELL_NODES = {"hexahedron": 8, "triangle": 3}
 _RESERVED_ATTRS = {"fields_format", "run_id"}
+
+
+def part_xdmf_name(block: str) -> str:
+    """File name of the XDMF of one block (a single temporal collection, which meshio reads)."""
+    return f"fields.{block}.xdmf"
+
+
+def symmetric_to_full(s: np.ndarray) -> np.ndarray:
+    """(rows, 9) row-major 3x3 tensors from (rows, 6) symmetric ones in the order
+    xx yy zz xy yz xz."""
+    return np.asarray(s)[:, SYM_TO_FULL]
 
 
 def segment_name(segment: int) -> str:
@@ -96,16 +124,19 @@ class Block:
     """One mesh block of the field output.
 
     name : block name (letters, digits, ``_ . + -``), e.g. ``"fe"``, ``"sph"``.
-    kind : ``"hexahedron"`` (FE zone) or ``"points"`` (SPH particles, one vertex cell each).
+    kind : ``"hexahedron"`` (FE zone), ``"triangle"`` (a surface: a rigid body) or ``"points"``
+        (SPH particles, one vertex cell each).
     points : (n, 3) float64 reference coordinates (m).
-    cells : (ne, 8) int32 connectivity in VTK hexahedron order, or None for ``"points"``.
+    cells : (ne, 8) int32 connectivity in VTK hexahedron order, (ne, 3) int32 triangles, or None
+        for ``"points"``.
     variables : name -> (center, n_components); center ``"node"`` (n rows) or ``"cell"`` (ne rows;
-        n for points blocks); components 1 (Scalar), 3 (Vector), 6 (symmetric tensor, order
-        xx yy zz xy yz xz, Tensor6) or 9 (full tensor, row-major, Tensor).
+        n for points blocks); components 1 (Scalar), 3 (Vector), 6 (symmetric tensor given in the
+        order xx yy zz xy yz xz, stored as 9) or 9 (full tensor, row-major); tensors are written
+        as XDMF ``Tensor`` (see the module docstring).
     """
 
     name: str
-    kind: Literal["hexahedron", "points"]
+    kind: Literal["hexahedron", "triangle", "points"]
     points: np.ndarray
     cells: np.ndarray | None
     variables: dict[str, tuple[str, int]] = field(default_factory=dict)
@@ -113,8 +144,10 @@ class Block:
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not _NAME_RE.match(self.name):
             raise ValueError(f"block name {self.name!r}: use letters, digits, _ . + -")
-        if self.kind not in ("hexahedron", "points"):
-            raise ValueError(f"block {self.name}: kind must be 'hexahedron' or 'points'")
+        if self.kind not in ("hexahedron", "triangle", "points"):
+            raise ValueError(
+                f"block {self.name}: kind must be 'hexahedron', 'triangle' or 'points'"
+            )
         pts = np.ascontiguousarray(self.points, dtype=np.float64)
         if pts.ndim != 2 or pts.shape[1] != 3 or pts.shape[0] == 0:
             raise ValueError(f"block {self.name}: points must be (n>0, 3), got {pts.shape}")
@@ -122,13 +155,15 @@ class Block:
             raise ValueError(f"block {self.name}: points must be finite")
         self.points = pts
         n = pts.shape[0]
-        if self.kind == "hexahedron":
+        if self.kind in _CELL_NODES:
+            nodes = _CELL_NODES[self.kind]
             if self.cells is None:
-                raise ValueError(f"block {self.name}: a hexahedron block needs cells")
+                raise ValueError(f"block {self.name}: a {self.kind} block needs cells")
             c = np.asarray(self.cells)
-            if c.ndim != 2 or c.shape[1] != 8 or c.shape[0] == 0 or c.dtype.kind not in "iu":
+            if c.ndim != 2 or c.shape[1] != nodes or c.shape[0] == 0 or c.dtype.kind not in "iu":
                 raise ValueError(
-                    f"block {self.name}: cells must be integer (ne>0, 8), got {c.dtype} {c.shape}"
+                    f"block {self.name}: cells must be integer (ne>0, {nodes}), "
+                    f"got {c.dtype} {c.shape}"
                 )
             if c.min() < 0 or c.max() >= n:
                 raise ValueError(f"block {self.name}: cell node index out of [0, {n})")
@@ -142,7 +177,7 @@ class Block:
             center, ncomp = spec
             if center not in ("node", "cell"):
                 raise ValueError(f"{self.name}/{var}: center must be 'node' or 'cell'")
-            if int(ncomp) not in _ATTRIBUTE_TYPE:
+            if int(ncomp) not in _COMPONENTS:
                 raise ValueError(f"{self.name}/{var}: components must be 1, 3, 6 or 9")
             variables[var] = (center, int(ncomp))
         self.variables = variables
@@ -153,20 +188,25 @@ class Block:
 
     @property
     def n_cells(self) -> int:
-        """Hexahedra, or one vertex cell per particle for a points block."""
-        return int(self.cells.shape[0]) if self.kind == "hexahedron" else self.n_points
+        """Hexahedra or triangles, or one vertex cell per particle for a points block."""
+        return self.n_points if self.kind == "points" else int(self.cells.shape[0])
 
     def rows(self, center: str) -> int:
         return self.n_points if center == "node" else self.n_cells
 
     def shape(self, var: str) -> tuple[int, ...]:
-        """Stored shape of one frame of ``var``: (rows,) or (rows, c)."""
+        """Shape of one frame of ``var`` as given to the writer: (rows,) or (rows, c)."""
         center, c = self.variables[var]
         r = self.rows(center)
         return (r,) if c == 1 else (r, c)
 
+    def stored_shape(self, var: str) -> tuple[int, ...]:
+        """Shape of one frame of ``var`` in the file: a symmetric tensor takes 9 columns."""
+        shape = self.shape(var)
+        return (shape[0], 9) if shape[1:] == (6,) else shape
+
     def connectivity(self) -> np.ndarray:
-        if self.kind == "hexahedron":
+        if self.kind != "points":
             return self.cells
         return np.arange(self.n_points, dtype=np.int32).reshape(-1, 1)
 
@@ -222,8 +262,9 @@ def _create_segment(
                 for var, (center, c) in b.variables.items():
                     g = fr.create_group(f"{b.name}/{var}")
                     g.attrs["center"] = center
-                    g.attrs["components"] = c
-                    shape = b.shape(var)
+                    g.attrs["components"] = 9 if c == 6 else c
+                    g.attrs["symmetric"] = int(c == 6)
+                    shape = b.stored_shape(var)
                     for k in range(first, first + capacity):
                         g.create_dataset(
                             frame_key(k), shape=shape, dtype=dtype, dcpl=_dcpl_preallocated()
@@ -235,6 +276,20 @@ def _create_segment(
         except OSError:
             pass
         raise
+
+
+def _fsync_file(path: Path) -> None:
+    """fsync a file or a directory (no-op where it cannot be opened so, e.g. Windows folders)."""
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
 
 
 def _open_ro(path: Path) -> h5py.File:
@@ -269,20 +324,15 @@ class FieldWriter:
 
     Parameters
     ----------
-    out_dir : output directory (created). Existing ``fields*.h5`` / ``fields.xdmf`` are replaced.
+    out_dir : output directory (created). Existing ``fields*.h5`` / ``fields*.xdmf`` are replaced.
     blocks : the mesh blocks and their variables.
     metadata : stored as string attributes of the HDF5 root (deck text, settings JSON, version).
         Non-string values are stored as JSON.
     expected_frames : frames the run will write; sizes the first segment so that they all go
         into ``fields.h5`` (more are still accepted, in further segment files).
     dtype : storage type of the variables (float64; float32 halves the file).
-    fsync : fsync the HDF5 file and the XDMF at each frame (durability against a power cut;
-        a killed process loses nothing already flushed either way).
-    tensor6_type : XDMF ``AttributeType`` of 6-component variables. ``"Tensor6"`` (default):
-        ParaView's Xdmf3 readers pass the 6 values through (labelled XX YY ZZ XY YZ XZ, our
-        order), but ParaView's legacy "XDMF Reader" expands Tensor6 to 3x3 assuming the order
-        xx xy xz yy yz zz, which mislabels our shear and yy components. ``"Matrix"``: every
-        reader passes the 6 values through unchanged (checked with ParaView 5.11).
+    fsync : fsync the HDF5 file and the XDMF files at each frame (durability against a power
+        cut; a killed process loses nothing already flushed either way).
     """
 
     def __init__(
@@ -294,13 +344,9 @@ class FieldWriter:
         expected_frames: int | None = None,
         dtype: np.dtype | type = np.float64,
         fsync: bool = True,
-        tensor6_type: Literal["Tensor6", "Matrix"] = "Tensor6",
+        resume_frames: int | None = None,
     ) -> None:
         self.out_dir = Path(out_dir)
-        if tensor6_type not in ("Tensor6", "Matrix"):
-            raise ValueError("tensor6_type must be 'Tensor6' or 'Matrix'")
-        self._attribute_type = dict(_ATTRIBUTE_TYPE)
-        self._attribute_type[6] = tensor6_type
         self.blocks = list(blocks)
         names = [b.name for b in self.blocks]
         if not self.blocks:
@@ -326,16 +372,76 @@ class FieldWriter:
         self._static_xml = {b.name: self._mesh_xml(b) for b in self.blocks}
         self._closed = False
 
-        self.out_dir.mkdir(parents=True, exist_ok=True)
-        # 1. An XDMF with no frame first: an old one must never point into the files replaced now.
-        self._write_xdmf()
-        # 2. Leftovers of an earlier run: extra segments, temporary files of a killed writer.
-        for p in self.out_dir.glob("fields-[0-9][0-9][0-9]*.h5"):
-            p.unlink()
+        try:
+            self.out_dir.mkdir(parents=True, exist_ok=True)
+            if resume_frames is not None:
+                try:
+                    self._resume(int(resume_frames))
+                except BaseException:
+                    self.close()
+                    raise
+                return
+            # 1. XDMFs with no frame first: an old one must never point into the files replaced
+            # now (the block XDMFs of an earlier run's other blocks are removed).
+            self._write_xdmf()
+            ours = {part_xdmf_name(b.name) for b in self.blocks}
+            for p in self.out_dir.glob("fields.*.xdmf"):
+                if p.name not in ours:
+                    p.unlink()
+            # 2. Leftovers of an earlier run: extra segments, temporary files of a killed writer.
+            for p in self.out_dir.glob("fields-[0-9][0-9][0-9]*.h5"):
+                p.unlink()
+            for p in self.out_dir.glob(TMP_PREFIX + "fields*"):
+                p.unlink()
+            # 3. Segment 0 (mesh, metadata, first frames), built aside and renamed in.
+            self._open_segment(0)
+        except OSError as err:
+            raise output_error(self.out_dir / H5_NAME, err) from err
+
+    def _resume(self, k: int) -> None:
+        """Reopen the files of an earlier run of the same blocks with its first ``k`` frames (a
+        checkpoint's count): later frames are unmarked (``time`` NaN, dropped from the XDMF) and
+        later segments removed, so the frames written from here land where the run would have put
+        them. ValueError if the files do not hold ``k`` complete frames of these blocks."""
         for p in self.out_dir.glob(TMP_PREFIX + "fields*"):
             p.unlink()
-        # 3. Segment 0 (mesh, metadata, first frames), built aside and renamed in.
-        self._open_segment(0)
+        with _open_ro(self.out_dir / H5_NAME) as f:
+            self.run_id = str(f.attrs["run_id"])
+            names = sorted(f["mesh"])
+            self._base_capacity = int(f["frames"].attrs["capacity"])
+        if names != sorted(b.name for b in self.blocks):
+            raise ValueError(f"{self.out_dir / H5_NAME} holds the blocks {names}, the model has "
+                             f"{sorted(b.name for b in self.blocks)}")
+        index = 0
+        while (self.out_dir / segment_name(index)).exists():
+            path = self.out_dir / segment_name(index)
+            with _open_ro(path) as f:
+                fr = f["frames"]
+                first, run_id = int(fr.attrs["first_frame"]), str(fr.attrs["run_id"])
+            if index > 0 and (first >= k or run_id != self.run_id):
+                path.unlink()  # frames after the checkpoint only (or a stray file)
+            else:
+                f = _open_rw(path)
+                seg = _Segment(index, first, int(f["frames"].attrs["capacity"]), path, f, f["frames/time"])
+                t = seg.time[()]
+                done = t[: max(0, min(k - first, seg.capacity))]
+                if not np.all(np.isfinite(done)):
+                    f.close()
+                    raise ValueError(f"{path} lacks frames written before the checkpoint ({k} frames)")
+                for j, time in enumerate(done.tolist()):
+                    for b in self.blocks:
+                        self._frames_xml[b.name] += self._frame_xml(b, first + j, time, path.name).encode()
+                    self._times.append(time)
+                if k - first < seg.capacity:
+                    seg.time[max(0, k - first):] = np.nan  # frames written after the checkpoint
+                    f.flush()
+                if self._segments:
+                    self._segments[-1].file.close()
+                self._segments.append(seg)
+            index += 1
+        if len(self._times) != k:
+            raise ValueError(f"{self.out_dir} holds {len(self._times)} frames, the checkpoint {k}")
+        self._write_xdmf()
 
     # -- segments ----------------------------------------------------------------------------
     def _capacity(self, segment: int) -> int:
@@ -375,10 +481,12 @@ class FieldWriter:
     @staticmethod
     def _mesh_xml(b: Block) -> str:
         n = b.n_points
-        if b.kind == "hexahedron":
+        if b.kind != "points":
+            topology = {"hexahedron": "Hexahedron", "triangle": "Triangle"}[b.kind]
             topo = (
-                f'        <Topology TopologyType="Hexahedron" NumberOfElements="{b.n_cells}">\n'
-                f'          <DataItem Dimensions="{b.n_cells} 8" DataType="Int" Precision="4" '
+                f'        <Topology TopologyType="{topology}" NumberOfElements="{b.n_cells}">\n'
+                f'          <DataItem Dimensions="{b.n_cells} {_CELL_NODES[b.kind]}" '
+                f'DataType="Int" Precision="4" '
                 f'Format="HDF">{H5_NAME}:/mesh/{b.name}/connectivity</DataItem>\n'
                 f"        </Topology>\n"
             )
@@ -405,10 +513,12 @@ class FieldWriter:
             f'        <Time Value="{float(time)!r}"/>\n',
             self._static_xml[b.name],
         ]
-        for var, (center, c) in b.variables.items():
-            dims = " ".join(str(s) for s in b.shape(var))
+        for var, center in ((v, spec[0]) for v, spec in b.variables.items()):
+            shape = b.stored_shape(var)
+            dims = " ".join(str(s) for s in shape)
+            kind = _ATTRIBUTE_TYPE[1 if len(shape) == 1 else shape[1]]
             parts.append(
-                f'        <Attribute Name={quoteattr(var)} AttributeType="{self._attribute_type[c]}" '
+                f'        <Attribute Name={quoteattr(var)} AttributeType="{kind}" '
                 f'Center="{"Node" if center == "node" else "Cell"}">\n'
                 f'          <DataItem Dimensions="{dims}" DataType="Float" Precision="{prec}" '
                 f'Format="HDF">{h5name}:/frames/{b.name}/{var}/{frame_key(k)}</DataItem>\n'
@@ -417,20 +527,33 @@ class FieldWriter:
         parts.append("      </Grid>\n")
         return "".join(parts)
 
+    def _collection_xml(self, b: Block, new: Mapping[str, bytes] | None) -> list[bytes]:
+        """One block's temporal collection: the completed frames plus ``new[b.name]``."""
+        out = [
+            f'    <Grid Name={quoteattr(b.name)} GridType="Collection" '
+            f'CollectionType="Temporal">\n'.encode(),
+            self._frames_xml[b.name],
+        ]
+        if new is not None:
+            out.append(new[b.name])
+        out.append(b"    </Grid>\n")
+        return out
+
     def _write_xdmf(self, new: Mapping[str, bytes] | None = None) -> None:
-        """Rewrite the XDMF with the completed frames plus ``new`` (one <Grid> per block)."""
-        out = [b'<?xml version="1.0" encoding="utf-8"?>\n<Xdmf Version="3.0">\n  <Domain>\n']
+        """Rewrite ``fields.xdmf`` (every block), then each ``fields.<block>.xdmf``, with the
+        completed frames plus ``new`` (one <Grid> per block)."""
+        head = b'<?xml version="1.0" encoding="utf-8"?>\n<Xdmf Version="3.0">\n  <Domain>\n'
+        tail = b"  </Domain>\n</Xdmf>\n"
+        out = [head]
         for b in self.blocks:
-            out.append(
-                f'    <Grid Name={quoteattr(b.name)} GridType="Collection" '
-                f'CollectionType="Temporal">\n'.encode()
-            )
-            out.append(self._frames_xml[b.name])
-            if new is not None:
-                out.append(new[b.name])
-            out.append(b"    </Grid>\n")
-        out.append(b"  </Domain>\n</Xdmf>\n")
+            out += self._collection_xml(b, new)
+        out.append(tail)
         atomic_write_bytes(self.out_dir / XDMF_NAME, b"".join(out), fsync=self.fsync)
+        # Not fsync'ed per frame (5 ms an fsync: it would triple a frame's cost); atomic against a
+        # killed process all the same, and fsync'ed once by close(). fields.xdmf is the durable one.
+        for b in self.blocks:
+            data = b"".join([head, *self._collection_xml(b, new), tail])
+            atomic_write_bytes(self.out_dir / part_xdmf_name(b.name), data, fsync=False)
 
     # -- frames ------------------------------------------------------------------------------
     def _check_frame(
@@ -460,7 +583,10 @@ class FieldWriter:
                 a = np.asarray(vals[var])
                 if a.shape != shape and not (len(shape) == 1 and a.shape == (shape[0], 1)):
                     raise ValueError(f"{b.name}/{var}: shape {a.shape}, expected {shape}")
-                out.append((b, var, np.ascontiguousarray(a.reshape(shape), dtype=self.dtype)))
+                a = a.reshape(shape)
+                if shape[1:] == (6,):  # a symmetric tensor, stored whole (module docstring)
+                    a = symmetric_to_full(a)
+                out.append((b, var, np.ascontiguousarray(a, dtype=self.dtype)))
         return out
 
     def write_frame(self, time: float, data: dict[str, dict[str, np.ndarray]]) -> None:
@@ -478,18 +604,24 @@ class FieldWriter:
             raise ValueError(f"frame time {time!r} does not follow {self._times[-1]!r}")
         arrays = self._check_frame(data)
         k = len(self._times)
-        seg = self._segment_for(k)
-        f = seg.file
-        key = frame_key(k)
-        for b, var, a in arrays:
-            f[f"frames/{b.name}/{var}/{key}"].write_direct(a)
-        f.flush()  # the data reach the OS before the mark that says they are complete
-        seg.time[k - seg.first] = time
-        f.flush()
-        if self.fsync:
-            os.fsync(f.id.get_vfd_handle())
-        grids = {b.name: self._frame_xml(b, k, time, seg.path.name).encode() for b in self.blocks}
-        self._write_xdmf(grids)
+        path = self.out_dir / H5_NAME
+        try:
+            seg = self._segment_for(k)
+            path = seg.path
+            f = seg.file
+            key = frame_key(k)
+            for b, var, a in arrays:
+                f[f"frames/{b.name}/{var}/{key}"].write_direct(a)
+            f.flush()  # the data reach the OS before the mark that says they are complete
+            seg.time[k - seg.first] = time
+            f.flush()
+            if self.fsync:
+                os.fsync(f.id.get_vfd_handle())
+            grids = {b.name: self._frame_xml(b, k, time, seg.path.name).encode() for b in self.blocks}
+            path = self.xdmf_path
+            self._write_xdmf(grids)
+        except OSError as err:  # a read-only folder, a full disk, a file-size limit
+            raise output_error(path, err) from err
         for name, grid in grids.items():  # only once the XDMF lists the frame
             self._frames_xml[name] += grid
         self._times.append(time)
@@ -511,13 +643,22 @@ class FieldWriter:
     def xdmf_path(self) -> Path:
         return self.out_dir / XDMF_NAME
 
+    def part_xdmf_path(self, block: str) -> Path:
+        """The XDMF of block ``block`` alone (what meshio's ``TimeSeriesReader`` reads)."""
+        return self.out_dir / part_xdmf_name(block)
+
     def close(self) -> None:
-        """Close the HDF5 files (idempotent). Nothing else is written: the files are complete."""
+        """Close the HDF5 files (idempotent). Nothing else is written: the files are complete
+        (with ``fsync=True`` the per-block XDMFs are fsync'ed now)."""
         if self._closed:
             return
         self._closed = True
         for seg in self._segments:
             seg.file.close()
+        if self.fsync:
+            for b in self.blocks:
+                _fsync_file(self.part_xdmf_path(b.name))
+            _fsync_file(self.out_dir)
 
     def __enter__(self) -> FieldWriter:
         return self

@@ -36,23 +36,36 @@ def probe_value(probe, zone, dt: float) -> float:
     return float(probe.weights @ q)
 
 
-def zone_fields(zone, variables, dt: float) -> dict:
-    """The requested output variables of one zone, as arrays keyed by variable name."""
+def field_sources(zone) -> np.ndarray | None:
+    """For each point of the zone's field block, the zone point whose values it shows ((nb,)
+    int64, :class:`arlequin.model.zone.SurfaceFields`), or None where the block's points are the
+    zone's own (a "hexahedron" or "points" field mesh)."""
+    if zone.physics.field_mesh()[0] != "triangle":
+        return None
+    return zone.physics.field_points(zone.X)[1]
+
+
+def zone_fields(zone, variables, dt: float, sources: np.ndarray | None = None) -> dict:
+    """The requested output variables of one zone, as arrays keyed by variable name; with
+    ``sources`` (:func:`field_sources`), node values are gathered onto the block's points."""
     out = {}
     for var in variables:
+        where = "node"
         if var == "displacement":
-            out[var] = zone.u
+            values = zone.u
         elif var == "velocity":
-            out[var] = zone.v + 0.5 * dt * zone.a
+            values = zone.v + 0.5 * dt * zone.a
         elif var == "acceleration":
-            out[var] = zone.a
+            values = zone.a
         else:  # a material field of the zone (stress, damage)
-            out[var] = zone.physics.field(var)[1]
+            where, values = zone.physics.field(var)
+        out[var] = values[sources] if sources is not None and where == "node" else values
     return out
 
 
 def field_blocks(model, variables) -> list[Block]:
-    """One field block per zone: its cells (hexahedra or points) and where each variable lives."""
+    """One field block per zone: its cells (hexahedra, triangles or points), its points (the
+    zone's reference points, or a rigid body's surface) and where each variable lives."""
     blocks = []
     for z in model.zones:
         var = {}
@@ -63,7 +76,8 @@ def field_blocks(model, variables) -> list[Block]:
                 where, values = z.physics.field(name)
                 var[name] = (where, 1 if values.ndim == 1 else values.shape[1])
         cells, conn = z.physics.field_mesh()
-        blocks.append(Block(z.name, cells, z.X, conn, var))
+        points = z.physics.field_points(z.X)[0] if cells == "triangle" else z.X
+        blocks.append(Block(z.name, cells, points, conn, var))
     return blocks
 
 
@@ -95,6 +109,8 @@ class Recorder:
         self.peak_kinetic = 0.0
         self._total0 = None
         self.frames = 0
+        #: per zone, the zone point each point of its field block shows (None: its own points)
+        self._sources = {z.name: field_sources(z) for z in model.zones} if fields is not None else {}
         #: deepest advance (m) of each rigid body's tip along its nose direction, by part name
         self.rigid_depth: dict[str, float] = {}
         #: smallest and largest displacement (m, (3,) each, per component) of each rigid body's
@@ -110,13 +126,17 @@ class Recorder:
             return True
         return False
 
-    def sample(self, step, t, model, bal, dt, last=False):
-        last = last or step == model.n_steps
-        self.max_residual = max(self.max_residual, bal.residual)
-        self.peak_kinetic = max(self.peak_kinetic, bal.kinetic)
-        if self._total0 is None:
-            self._total0 = bal.total
-        self.max_energy_error = max(self.max_energy_error, abs(bal.total - self._total0))
+    def due(self, step: int, t: float, model, dt: float) -> bool:
+        """Whether :meth:`sample` would write anything at t (a probe row, an energy row, a frame):
+        the solver measures the energy balance and checks it only then."""
+        if step == model.n_steps:
+            return True
+        return any(t >= self._next[key] - 1e-6 * dt for key, on in (
+            ("probe", bool(model.probes)), ("energy", self.energy_table is not None),
+            ("field", self.fields is not None)) if on)
+
+    def track(self, model) -> None:
+        """Per coarse step, sampled or not: the extremes of each rigid body's tip displacement."""
         for z in model.zones:
             if z.kind == "rigid":
                 depth = float(z.u[0] @ z.physics.axis)
@@ -127,6 +147,15 @@ class Recorder:
                 else:
                     self.rigid_u_min[z.name] = z.u[0].copy()
                     self.rigid_u_max[z.name] = z.u[0].copy()
+
+    def sample(self, step, t, model, bal, dt, last=False):
+        """Probe and energy rows and field frames that are due at t^n, from the balance ``bal``."""
+        last = last or step == model.n_steps
+        self.max_residual = max(self.max_residual, bal.residual)
+        self.peak_kinetic = max(self.peak_kinetic, bal.kinetic)
+        if self._total0 is None:
+            self._total0 = bal.total
+        self.max_energy_error = max(self.max_energy_error, abs(bal.total - self._total0))
         if model.probes and self._due("probe", t, self.probe_every, dt, last):
             row = [probe_value(p, model.zones[p.zone], dt) for p in model.probes]
             self.times.append(t)
@@ -139,12 +168,56 @@ class Recorder:
                 bal.contact, bal.viscous, bal.damage, bal.total, *bal.momentum, bal.residual,
             ])
         if self.fields is not None and self._due("field", t, self.field_every, dt, last):
-            data = {z.name: zone_fields(z, self.field_variables, dt) for z in model.zones}
+            data = {
+                z.name: zone_fields(z, self.field_variables, dt, self._sources[z.name])
+                for z in model.zones
+            }
             self.fields.write_frame(t, data)
             self.frames += 1
             for table in (self.probes_table, self.energy_table):
                 if table is not None:
                     table.flush()
+
+    # ------------------------------------------------------------------ checkpoint
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """Everything a resumed run needs to sample as this one would: the probe history (kept
+        for the extrema), the next sampling times, the running maxima, the rigid bodies' extremes,
+        and the rows and frames written. The tables are flushed (and fsync'ed) first, so that
+        ``*.bytes`` is the length of each file up to this point."""
+        n = len(self.times)
+        out = {
+            "next": np.array([self._next["probe"], self._next["energy"], self._next["field"]]),
+            "times": np.asarray(self.times, dtype=np.float64),
+            "values": np.asarray(self.values, dtype=np.float64).reshape(n, len(self.model.probes)),
+            "maxima": np.array([self.max_residual, self.max_energy_error, self.peak_kinetic,
+                                np.nan if self._total0 is None else self._total0]),
+            "frames": np.array(self.frames, dtype=np.int64),
+        }
+        for name, depth in self.rigid_depth.items():
+            out[f"rigid_depth.{name}"] = np.array(depth)
+            out[f"rigid_u_min.{name}"] = self.rigid_u_min[name]
+            out[f"rigid_u_max.{name}"] = self.rigid_u_max[name]
+        for key, table in (("probes", self.probes_table), ("energy", self.energy_table)):
+            if table is not None:
+                table.flush(fsync=True)
+                out[f"{key}.bytes"] = np.array(table.bytes_written, dtype=np.int64)
+        return out
+
+    def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        """Restore :meth:`state_arrays` (the writers are reopened at that point by the caller)."""
+        self._next = dict(zip(("probe", "energy", "field"), (float(x) for x in arrays["next"])))
+        self.times = [float(t) for t in arrays["times"]]
+        self.values = [[float(x) for x in row] for row in arrays["values"]]
+        res, err, peak, total0 = (float(x) for x in arrays["maxima"])
+        self.max_residual, self.max_energy_error, self.peak_kinetic = res, err, peak
+        self._total0 = None if total0 != total0 else total0
+        self.frames = int(arrays["frames"])
+        for key, a in arrays.items():
+            kind, _, name = key.partition(".")
+            if kind == "rigid_depth":
+                self.rigid_depth[name] = float(a)
+            elif kind in ("rigid_u_min", "rigid_u_max"):
+                getattr(self, kind)[name] = np.array(a, dtype=np.float64)
 
     def history(self) -> tuple[np.ndarray, np.ndarray]:
         """(times (m,), values (m, n_probes))."""

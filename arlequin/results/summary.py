@@ -3,7 +3,8 @@
 A file written with :func:`atomic_write_text` is either the old version or the new one, never a
 mix or a truncated file: the text goes to a temporary file in the same directory, is flushed and
 fsync'ed, and then ``os.replace`` swaps it in (an atomic rename on POSIX and Windows). The
-directory is fsync'ed too (POSIX), so the rename itself survives a power cut.
+directory is fsync'ed too (POSIX), so the rename itself survives a power cut. The file gets the
+mode of the user's umask (0644 under 022), as every other result file does.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import enum
 import json
 import math
 import os
-import tempfile
+import secrets
 from collections.abc import Mapping
 from pathlib import Path, PurePath
 from typing import Any
@@ -39,6 +40,23 @@ def _fsync_dir(directory: Path) -> None:
         os.close(fd)
 
 
+def _create_temporary(path: Path) -> tuple[int, Path]:
+    """(fd, name) of a new, empty temporary file beside ``path``, opened for writing.
+
+    Created with mode 0666 less the process's umask, like any file ``open`` creates (so the
+    result gets the mode every other result file gets, 0644 under a 022 umask): not with
+    ``tempfile.mkstemp``, whose 0600 would survive the rename.
+    """
+    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0)
+    for _ in range(100):
+        tmp = path.with_name(f"{TMP_PREFIX}{path.name}.{secrets.token_hex(4)}")
+        try:
+            return os.open(tmp, flags, 0o666), tmp
+        except FileExistsError:  # another writer's name: draw again
+            continue
+    raise FileExistsError(f"no free temporary name beside {path}")
+
+
 def atomic_write_bytes(path: str | os.PathLike, data: bytes, *, fsync: bool = True) -> None:
     """Replace ``path`` by ``data`` atomically (temporary file + fsync + ``os.replace``).
 
@@ -46,7 +64,7 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes, *, fsync: bool = Tr
     ``fsync=False`` keeps the atomicity against a killed process but not against a power cut.
     """
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=TMP_PREFIX + path.name + ".", dir=path.parent)
+    fd, tmp = _create_temporary(path)
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)

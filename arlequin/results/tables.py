@@ -26,6 +26,27 @@ import numpy as np
 
 from arlequin.results.summary import atomic_write_text
 
+
+class OutputError(OSError):
+    """A result file that cannot be written (read-only folder, full disk, file-size limit).
+
+    ``path`` names the file, ``reason`` says why (the operating system's message)."""
+
+    def __init__(self, path: str | os.PathLike, reason: str):
+        super().__init__(f"cannot write {path}: {reason}")
+        self.path = Path(path)
+        self.reason = reason
+
+
+def output_error(path: str | os.PathLike, err: OSError) -> OutputError:
+    """``err`` as an :class:`OutputError` naming ``path`` (an OutputError is returned as it is)."""
+    if isinstance(err, OutputError):
+        return err
+    # one line: HDF5's messages go on with a dump of the failed call after " ("
+    reason = (err.strerror or str(err) or type(err).__name__).strip().splitlines()[0]
+    return OutputError(path, reason.split(" (", 1)[0] if ", errno = " in reason else reason)
+
+
 #: Columns of ``extrema.csv`` (DECK.md, Results).
 EXTREMA_COLUMNS = ("probe", "n", "kind", "time", "value")
 
@@ -65,6 +86,11 @@ class CSVTable:
     flush_seconds : ... or when this long has passed since the last flush (checked on append).
     preamble : optional lines written first as ``# ...`` comments (e.g. how a figure was
         measured); readers skip them with ``comment="#"`` (:func:`read_table` does).
+    resume_at : reopen the existing file instead, cut to its first ``resume_at`` bytes (the
+        :attr:`bytes_written` of a checkpoint) and append from there; ValueError if it is shorter
+        or its header is not ``columns``.
+
+    Raises :class:`OutputError` (naming the file) when the file cannot be written.
     """
 
     def __init__(
@@ -75,6 +101,7 @@ class CSVTable:
         flush_rows: int = 256,
         flush_seconds: float = 1.0,
         preamble: Sequence[str] | None = None,
+        resume_at: int | None = None,
     ) -> None:
         columns = [str(c) for c in columns]
         if not columns:
@@ -89,10 +116,17 @@ class CSVTable:
         self.flush_seconds = float(flush_seconds)
         self._buffer: list[str] = []
         self._rows = 0
+        self._bytes = 0
         self._closed = False
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        # Unbuffered binary file: each flush is one write() of complete lines.
-        self._fh = open(self.path, "wb", buffering=0)
+        if resume_at is not None:
+            self._resume(int(resume_at))
+            return
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            # Unbuffered binary file: each flush is one write() of complete lines.
+            self._fh = open(self.path, "wb", buffering=0)
+        except OSError as err:
+            raise output_error(self.path, err) from err
         head = []
         for line in preamble or ():
             for sub in str(line).splitlines() or [""]:
@@ -101,13 +135,40 @@ class CSVTable:
         self._write("".join(head))
         self._last_flush = _time.monotonic()
 
+    def _resume(self, size: int) -> None:
+        """Open the existing table, check its header, cut it to ``size`` bytes."""
+        try:
+            fh = open(self.path, "r+b", buffering=0)
+        except OSError as err:
+            raise output_error(self.path, err) from err
+        try:
+            have = os.fstat(fh.fileno()).st_size
+            head = fh.read(min(size, 1 << 16)).decode("utf-8", "replace")
+            lines = [ln for ln in head.split("\n") if not ln.startswith("#")]
+            expected = ",".join(_quote(c) for c in self.columns)
+            if have < size or not lines or lines[0] != expected:
+                raise ValueError(f"{self.path} is not the table the checkpoint was written with "
+                                 f"({have} bytes, the checkpoint needs {size} with header {expected})")
+            fh.truncate(size)
+            fh.seek(size)
+        except BaseException:
+            fh.close()
+            raise
+        self._fh = fh
+        self._bytes = size
+        self._last_flush = _time.monotonic()
+
     # -- writing -----------------------------------------------------------------------------
     def _write(self, text: str) -> None:
         data = text.encode("utf-8")
         view = memoryview(data)
-        while view:  # write() may be short; loop until everything is handed over
-            n = self._fh.write(view)
-            view = view[n:]
+        try:
+            while view:  # write() may be short; loop until everything is handed over
+                n = self._fh.write(view)
+                self._bytes += n
+                view = view[n:]
+        except OSError as err:
+            raise output_error(self.path, err) from err
 
     def append(self, row_values: Sequence[Any]) -> None:
         """Append one row (``len(row_values) == len(columns)``)."""
@@ -157,7 +218,10 @@ class CSVTable:
             self._write("".join(self._buffer))
             self._buffer.clear()
         if fsync:
-            os.fsync(self._fh.fileno())
+            try:
+                os.fsync(self._fh.fileno())
+            except OSError as err:
+                raise output_error(self.path, err) from err
         self._last_flush = _time.monotonic()
 
     def close(self) -> None:
@@ -174,6 +238,11 @@ class CSVTable:
     def rows_written(self) -> int:
         """Rows appended so far (buffered ones included)."""
         return self._rows
+
+    @property
+    def bytes_written(self) -> int:
+        """Bytes handed to the operating system so far (header included; not the buffered rows)."""
+        return self._bytes
 
     @property
     def closed(self) -> bool:

@@ -18,6 +18,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+#: pairs within this relative distance of the support radius are dropped: there w and w'
+#: vanish to ~1e-18, and keeping them would make the neighbour count depend on round-off
+SUPPORT_SHRINK = 1e-9
 
 @njit(cache=True, parallel=True)
 def _scan_rows(X, order, cell_start, cell_of, dims, r2max, fill, counts, ptr, idx):

@@ -24,8 +24,8 @@ import numpy as np
 from arlequin.materials import build_material
 from arlequin.materials.base import Material
 from arlequin.sph.kernels import KERNELS
+from arlequin.sph.neighbours import SUPPORT_SHRINK
 from arlequin.sph.particles import lattice_points
-from arlequin.sph.zone import _SUPPORT_SHRINK, SPHZone
 
 
 def _unit_material(nu: float) -> Material:
@@ -34,8 +34,11 @@ def _unit_material(nu: float) -> Material:
 
 
 @functools.lru_cache(maxsize=64)
-def dt_spectrum(kernel: str, h_ratio: float, hourglass: float, nu: float, n_side: int = 0):
+def dt_spectrum(zone_class, kernel: str, h_ratio: float, hourglass: float, nu: float, n_side: int = 0):
     """Measured spectrum of a lattice block for the stable step, dimensionless.
+
+    ``zone_class`` is the SPH zone class whose ``build`` makes the block (passed in, so that this
+    module does not import the zone that calls it).
 
     A cube of ``n_side``^3 particles (spacing 1, E = rho = 1; by default the smallest cube with
     an interior particle whose whole stencil is inside, and at least 6) is built with the given
@@ -48,12 +51,12 @@ def dt_spectrum(kernel: str, h_ratio: float, hourglass: float, nu: float, n_side
     """
     support = KERNELS[kernel][2]
     if n_side == 0:
-        n_side = max(6, 2 * int(np.ceil(support * h_ratio * (1.0 - _SUPPORT_SHRINK))) + 1)
+        n_side = max(6, 2 * int(np.ceil(support * h_ratio * (1.0 - SUPPORT_SHRINK))) + 1)
     X = lattice_points([0.0, 0.0, 0.0], [n_side] * 3, 1.0)
     n = X.shape[0]
     mat = _unit_material(nu)
     h = float(h_ratio)
-    zone = SPHZone.build(X, np.ones(n), h, kernel, mat, np.ones(n), hourglass, (0.0, 0.0))
+    zone = zone_class.build(X, np.ones(n), h, kernel, mat, np.ones(n), hourglass, (0.0, 0.0))
     nd = 3 * n
     K = np.empty((nd, nd))
     u = np.zeros((n, 3))
@@ -111,7 +114,7 @@ def lattice_dispersion(
     to (w / c_d k)^2.
     """
     w_fn, dw_fn, support = KERNELS[kernel]
-    R = support * h_ratio * (1.0 - _SUPPORT_SHRINK)
+    R = support * h_ratio * (1.0 - SUPPORT_SHRINK)
     m = int(np.ceil(R))
     g = np.arange(-m, m + 1, dtype=float)
     d = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)

@@ -52,9 +52,11 @@ from __future__ import annotations
 import numpy as np
 
 from arlequin.materials.base import Material
+from arlequin.model.zone import copy_into
 from arlequin.sph import forces
 from arlequin.sph.kernels import KERNEL_IDS, KERNELS
-from arlequin.sph.neighbours import NeighbourList
+from arlequin.sph.neighbours import SUPPORT_SHRINK, NeighbourList
+from arlequin.sph.spectrum import dt_spectrum
 
 #: default smoothing kernel
 DEFAULT_KERNEL = "cubic_spline"
@@ -71,9 +73,6 @@ MIN_NEIGHBOURS = 3
 #: smallest accepted eigenvalue of the (dimensionless) moment matrix M_i; it is 1 in the
 #: interior of a lattice (normalised kernel) and 0.30 at a box corner for h = s
 MIN_MOMENT_EIGENVALUE = 1e-3
-#: pairs within this relative distance of the support radius are dropped: there w and w'
-#: vanish to ~1e-18, and keeping them would make the neighbour count depend on round-off
-_SUPPORT_SHRINK = 1e-9
 #: relative eigenvalue cut-off of the pseudo-inverse used after bonds are removed
 _PINV_RTOL = 1e-8
 
@@ -130,7 +129,7 @@ def check_particles(
     if not h > 0.0:
         raise SPHError(f"smoothing length must be > 0, got {h!r}")
     support = KERNELS[kernel][2]
-    nl = NeighbourList.build(X, support * h * (1.0 - _SUPPORT_SHRINK))
+    nl = NeighbourList.build(X, support * h * (1.0 - SUPPORT_SHRINK))
     counts = np.diff(nl.ptr)
     few = np.nonzero(counts < min_neighbours)[0]
     if few.size:
@@ -382,10 +381,8 @@ class SPHZone:
 
     def _spectrum(self):
         if self._dt_spectrum is None:
-            from arlequin.sph.spectrum import dt_spectrum  # it builds SPH zones
-
             self._dt_spectrum = dt_spectrum(
-                self.kernel, round(self.smoothing_ratio, 9), self.hourglass, self.material.poisson
+                SPHZone, self.kernel, round(self.smoothing_ratio, 9), self.hourglass, self.material.poisson
             )
         return self._dt_spectrum
 
@@ -441,3 +438,29 @@ class SPHZone:
     def sizes(self) -> dict[str, int]:
         """{"particles": n, "neighbours": active bonds, both directions} (zone interface)."""
         return {"particles": self.n_particles, "neighbours": int(np.sum(self.neighbour_counts()))}
+
+    # ------------------------------------------------------------------ checkpoint
+    #: the arrays a run changes that are read before the next internal_forces call rewrites
+    #: them: the material history, F, P, psi, e_hg of the last call (the stress field, the
+    #: strain and hourglass energies of the sample at the top of a step), and f_viscous
+    STATE = ("F", "P", "psi", "e_hg", "state", "f_viscous")
+    #: the corrections that depend on the live bonds, rewritten by :meth:`remove_bonds`
+    BONDS = ("L", "grad", "gsum", "grad_rev")
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """The zone's own arrays of :data:`STATE`, the bonds mask ``active``, and, once a bond
+        is removed, the corrections of :data:`BONDS` (before, they are the build's, which the
+        same deck builds again bit for bit) (zone interface)."""
+        out = {k: getattr(self, k) for k in self.STATE}
+        out["active"] = self.neighbours.active
+        if not np.all(self.neighbours.active):
+            out.update({k: getattr(self, k) for k in self.BONDS})
+        return out
+
+    def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        """Copy the :data:`STATE` arrays, ``active`` and the :data:`BONDS` corrections (when the
+        checkpoint has them) back in place (zone interface)."""
+        copy_into(self, arrays, self.STATE, "SPH zone")
+        copy_into(self.neighbours, arrays, ("active",), "SPH zone neighbours")
+        if not np.all(self.neighbours.active):
+            copy_into(self, arrays, self.BONDS, "SPH zone (removed bonds)")

@@ -59,6 +59,25 @@ class Balance:
     energy_scale: float = 0.0
     _em: np.ndarray = field(default_factory=lambda: np.zeros(4), repr=False)
 
+    #: the sums a run carries from step to step (the rest is measured again at each sample)
+    SUMS = ("kinetic", "internal", "hourglass", "viscous", "damage", "external_work", "coupling_work",
+            "contact", "residual", "energy_scale")
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """The running sums, ``total0`` (NaN before the first measure) and the momentum."""
+        out = {k: np.array(getattr(self, k)) for k in self.SUMS}
+        out["total0"] = np.array(np.nan if self.total0 is None else self.total0)
+        out["momentum"] = self.momentum
+        return out
+
+    def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        """Restore :meth:`state_arrays` (KeyError on a missing name)."""
+        for k in self.SUMS:
+            setattr(self, k, float(arrays[k]))
+        t0 = float(arrays["total0"])
+        self.total0 = None if t0 != t0 else t0
+        self.momentum[:] = arrays["momentum"]
+
     @property
     def total(self) -> float:
         return (self.kinetic + self.internal + self.hourglass + self.viscous + self.damage + self.contact

@@ -5,14 +5,19 @@ State layout, for one zone of n points (FE nodes or SPH particles):
     acceleration (m/s^2) at t^n; m (n,) lumped weighted mass (kg); minv (n, 3) 1/m on free
     components and 0 on fixed or prescribed ones.
 
-These kernels are memory-bound single passes (tens of microseconds for 10^5 points): they run
-serially on purpose. A parallel launch costs more than the pass whenever the other core is busy,
-and serial sums are identical run after run whatever the thread count.
+The element-wise passes (kick-drift, free accelerations) have a parallel twin for large zones
+(:data:`PARALLEL_MIN_POINTS`): each point is written by one thread only, so both give the same
+bits. The sums (energy, momentum, work) stay serial, so that they are identical run after run
+whatever the thread count.
 """
 
 from __future__ import annotations
 
-from numba import njit
+import numpy as np
+from numba import get_num_threads, njit, prange
+
+#: zones with fewer points run the serial element-wise passes (a parallel launch costs more)
+PARALLEL_MIN_POINTS = 8192
 
 
 @njit(cache=True)
@@ -30,15 +35,48 @@ def kick_drift(u, v, a, dt):
             v[i, k] = vk
             u[i, k] += dt * vk
             s += vk * vk
-        if not (s <= vmax2):  # also true for NaN, which then sticks
+        if s > vmax2 or s != s:  # a NaN sticks: nothing compares greater than it
             vmax2 = s
+            if s != s:
+                break
     return vmax2
+
+
+@njit(cache=True, parallel=True)
+def kick_drift_parallel(u, v, a, dt, chunk_max):
+    """:func:`kick_drift` over ``chunk_max.size`` contiguous chunks of points in parallel;
+    ``chunk_max`` (nchunks,) is scratch for the chunks' largest squared speeds."""
+    n = u.shape[0]
+    nc = chunk_max.size
+    for c in prange(nc):
+        chunk_max[c] = kick_drift(u[c * n // nc:(c + 1) * n // nc], v[c * n // nc:(c + 1) * n // nc],
+                                  a[c * n // nc:(c + 1) * n // nc], dt)
+    vmax2 = 0.0
+    for c in range(nc):
+        if chunk_max[c] > vmax2 or chunk_max[c] != chunk_max[c]:
+            vmax2 = chunk_max[c]
+            if vmax2 != vmax2:
+                break
+    return vmax2
+
+
+def chunk_buffer() -> np.ndarray:
+    """Scratch for :func:`kick_drift_parallel`: one slot per numba thread, times four."""
+    return np.zeros(4 * get_num_threads())
 
 
 @njit(cache=True)
 def free_acceleration(f_ext, f_int, minv, a):
     """a* = m^-1 (F_ext - F_int) on free components, 0 on fixed or prescribed ones."""
     for i in range(a.shape[0]):
+        for k in range(3):
+            a[i, k] = minv[i, k] * (f_ext[i, k] - f_int[i, k])
+
+
+@njit(cache=True, parallel=True)
+def free_acceleration_parallel(f_ext, f_int, minv, a):
+    """:func:`free_acceleration`, points in parallel (the same bits)."""
+    for i in prange(a.shape[0]):
         for k in range(3):
             a[i, k] = minv[i, k] * (f_ext[i, k] - f_int[i, k])
 

@@ -14,9 +14,33 @@ import numpy as np
 
 from arlequin.stepping import balance
 from arlequin.stepping.balance import Balance, Instability
-from arlequin.stepping.central_difference import free_acceleration, kick_drift, trapezoid_work
+from arlequin.stepping.central_difference import (
+    PARALLEL_MIN_POINTS,
+    chunk_buffer,
+    free_acceleration,
+    free_acceleration_parallel,
+    kick_drift,
+    kick_drift_parallel,
+    trapezoid_work,
+)
+from arlequin.stepping.checkpoint import RunControl
 
-__all__ = ["Instability", "Stepper", "run"]
+__all__ = ["Instability", "Observer", "Stepper", "run"]
+
+
+class Observer:
+    """What the loop calls at t^n: ``track`` every coarse step, then ``sample`` (with the
+    measured balance) when ``due``. This base samples every step and tracks nothing; the
+    program's observer is :class:`arlequin.results.recorder.Recorder`."""
+
+    def track(self, model) -> None:
+        pass
+
+    def due(self, step: int, t: float, model, dt: float) -> bool:
+        return True
+
+    def sample(self, step: int, t: float, model, bal, dt: float) -> None:
+        raise NotImplementedError
 
 
 class PhaseTimer:
@@ -52,6 +76,9 @@ class Stepper:
         loaded = {ld.zone for ld in model.loads} | {p.zone for p in model.prescribed}
         self._works = [bool(model.gravity) or zi in loaded for zi in range(len(zones))]
         self._visc_old = [None] * len(zones)
+        # element-wise passes in parallel on large zones (the same bits as the serial ones)
+        self._parallel = [z.n >= PARALLEL_MIN_POINTS for z in zones]
+        self._chunks = chunk_buffer()
         self._row_scale = [float(np.max(abs(c.operator.L_fe).sum(axis=1))) for c in model.couplings]
         self.speed = max((float(np.max(np.linalg.norm(z.v, axis=1), initial=0.0)) for z in zones), default=0.0)
         self.residual = 0.0
@@ -73,8 +100,8 @@ class Stepper:
         if model.contacts:
             timer.lap("contact")
         self._external_forces(t)  # 3. F_ext and free accelerations a* = m^-1 (F_ext - F_int)
-        for z in model.zones:
-            free_acceleration(z.f_ext, z.f_int, z.minv, z.a)
+        for z, par in zip(model.zones, self._parallel):
+            (free_acceleration_parallel if par else free_acceleration)(z.f_ext, z.f_int, z.minv, z.a)
         for p in model.prescribed:  # the acceleration that brings v^{n+1/2} to its prescribed value
             z = model.zones[p.zone]
             z.a[p.index, p.component] = (p.value * p.history.value(t_half) - z.v[p.index, p.component]) / dt
@@ -125,8 +152,8 @@ class Stepper:
         model, dt = self.model, self.dt
         t = step * dt
         t_next = t + dt
-        for z in model.zones:  # 1. v^{n+1/2} = v^{n-1/2} + dt a^n ;  u^{n+1} = u^n + dt v^{n+1/2}
-            vmax2 = kick_drift(z.u, z.v, z.a, dt)
+        for z, par in zip(model.zones, self._parallel):  # 1. v^{n+1/2} = v^{n-1/2} + dt a^n ;  u^{n+1} = u^n + dt v^{n+1/2}
+            vmax2 = kick_drift_parallel(z.u, z.v, z.a, dt, self._chunks) if par else kick_drift(z.u, z.v, z.a, dt)
             if not math.isfinite(vmax2):
                 raise balance.diagnose(model, step + 1, t_next, dt, "a velocity became non-finite")
             self.speed = max(self.speed, math.sqrt(vmax2))
@@ -142,6 +169,31 @@ class Stepper:
             bal.coupling_work += dt * c.operator.last_power
         self.timer.lap("integrate")
 
+    # ------------------------------------------------------------------ checkpoint
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """The stepper's own state between steps: balance sums, largest speed, residual since the
+        last sample, the external and viscous force buffers of t^n (the work trapezoids)."""
+        out = {f"balance.{k}": a for k, a in self.balance.state_arrays().items()}
+        out["speed"] = np.array(self.speed)
+        out["residual"] = np.array(self.residual)
+        for zi in range(len(self.model.zones)):
+            out[f"ext_old.{zi}"] = self._ext_old[zi]
+            out[f"ext_new.{zi}"] = self._ext_new[zi]
+            if self._visc_old[zi] is not None:
+                out[f"visc_old.{zi}"] = self._visc_old[zi]
+        return out
+
+    def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        """Restore :meth:`state_arrays`: in place of :meth:`start` when a run resumes."""
+        self.balance.load_state_arrays({k[8:]: a for k, a in arrays.items() if k.startswith("balance.")})
+        self.speed = float(arrays["speed"])
+        self.residual = float(arrays["residual"])
+        for zi in range(len(self.model.zones)):
+            self._ext_old[zi][:] = arrays[f"ext_old.{zi}"]
+            self._ext_new[zi][:] = arrays[f"ext_new.{zi}"]
+            visc = arrays.get(f"visc_old.{zi}")
+            self._visc_old[zi] = None if visc is None else np.array(visc, dtype=np.float64)
+
     # ------------------------------------------------------------------ observe
     def track_residual(self) -> None:
         """The constraint residual of the last correction, relative to (integral of N_a) x (the
@@ -150,7 +202,11 @@ class Stepper:
             self.residual = max(self.residual, c.operator.last_residual / (rs * max(self.speed, 1e-300)))
 
     def observe(self, step: int, t: float, observer) -> None:
-        """Energies and checks at t^n, then the observer's sample (probes, rows, frames)."""
+        """Energies and checks at t^n, then the observer's sample (probes, rows, frames), when the
+        observer has something due: nothing is written that the checks have not passed."""
+        observer.track(self.model)
+        if not observer.due(step, t, self.model, self.dt):
+            return
         bal = self.balance
         balance.measure(self.model, bal, self.dt)
         bal.residual, self.residual = self.residual, 0.0  # the largest since the last sample
@@ -159,19 +215,26 @@ class Stepper:
         self.timer.lap("observe")
 
 
-def run(model, observer, progress=None) -> dict:
+def run(model, observer, progress=None, control=None) -> dict:
     """Integrate the model from t = 0 to n_steps * dt.
 
-    ``observer.sample(step, t, model, balance, dt)`` is called at t^n (u^n, v^{n-1/2}, a^n, so
-    v^n = v^{n-1/2} + dt/2 a^n) before each step and once at the end; with subcycling (model.substeps
-    = m > 1) at the coarse times only, where every node is synchronised.
+    At t^n (u^n, v^{n-1/2}, a^n, so v^n = v^{n-1/2} + dt/2 a^n), before each step and once at the
+    end (with subcycling, model.substeps = m > 1, at the coarse times only, where every node is
+    synchronised), ``observer.track(model)`` is called, then, if ``observer.due(step, t, model,
+    dt)``, the balance is measured and checked and ``observer.sample(step, t, model, balance, dt)``
+    is called.
+    ``control`` (:class:`arlequin.stepping.checkpoint.RunControl`) starts or resumes the run,
+    writes its checkpoints and stops it on request, between two steps.
     Returns the phase timers and counters; raises :class:`Instability`.
     """
+    control = RunControl() if control is None else control
     stepper = Stepper(model)
-    stepper.start()                                   # a^0 from u^0, v^{-1/2}
-    t = 0.0
-    for step in range(model.n_steps + 1):
+    first = control.begin(stepper, observer)          # a^0 from u^0, v^{-1/2}, or a checkpoint
+    t = first * model.dt
+    for step in range(first, model.n_steps + 1):
         t = step * model.dt
+        if step >= control.due and control.act(step, stepper, observer):  # checkpoint; stop
+            break
         stepper.track_residual()
         if step % model.substeps == 0:                # observe at t^n (coarse times)
             stepper.observe(step, t, observer)
@@ -182,4 +245,5 @@ def run(model, observer, progress=None) -> dict:
         stepper.advance(step)                         # kick-drift, forces, a^{n+1}, work
     bal = stepper.balance
     return {"phases": stepper.timer.seconds, "steps": model.n_steps, "final_time": t,
-            "energy_scale": bal.energy_scale, "energy_error": bal.error}
+            "energy_scale": bal.energy_scale, "energy_error": bal.error, "first_step": first,
+            "stopped": control.stopped, "stopped_at": control.last_step if control.stopped else None}

@@ -257,6 +257,26 @@ class SubcycledFE:
     def sizes(self) -> dict[str, int]:
         return self.fe.sizes()
 
+    # ------------------------------------------------------------------ checkpoint
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """``phase``, the whole zone's arrays (``fe.*``) and those of the E_small zone (``sub.*``),
+        whose material history and last call are its own (zone interface)."""
+        out = {"phase": np.array(self.phase, dtype=np.int64)}
+        out.update({f"fe.{k}": a for k, a in self.fe.state_arrays().items()})
+        out.update({f"sub.{k}": a for k, a in self.subcycle.physics.state_arrays().items()})
+        return out
+
+    def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        """Restore the phase and both zones' arrays (zone interface)."""
+        if "phase" not in arrays:
+            raise ValueError("subcycled FE zone: the checkpoint has no phase")
+        phase = int(arrays["phase"])
+        if not 0 <= phase < self.m:
+            raise ValueError(f"subcycled FE zone: checkpoint phase {phase} is not in [0, {self.m})")
+        self.fe.load_state_arrays({k[3:]: a for k, a in arrays.items() if k.startswith("fe.")})
+        self.subcycle.physics.load_state_arrays({k[4:]: a for k, a in arrays.items() if k.startswith("sub.")})
+        self.phase = phase
+
 
 def substep_ratio(safety: float, dt_zone: float, dt: float) -> int:
     """m = max(1, floor(safety dt_zone / dt)): the largest coarse step m dt within the zone's limit.

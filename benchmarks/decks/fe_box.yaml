@@ -1,6 +1,8 @@
 title: FE step cost, 100 x 20 x 20 box of 1 mm hex8_reduced concrete cubes (benchmarks/fe_kernel.py's mesh)
 # The whole explicit step through `arlequin run`, to compare with the kernel-only loop of
 # benchmarks/fe_kernel.py on the same mesh and the same initial Gaussian velocity pulse.
+# Outputs every 1 us (about every 4 steps); benchmarks/fe_kernel.py also times it with every
+# output sampled every step (--set output.energy.every=null --set output.probes.0.every=null).
 
 materials:
   concrete:
@@ -27,5 +29,6 @@ time:
 
 output:
   fields: null
+  energy: {every: 1 us}
   probes:
-    - {name: centre, point: ["50 mm", "10 mm", "10 mm"], quantity: velocity, component: x}
+    - {name: centre, point: ["50 mm", "10 mm", "10 mm"], quantity: velocity, component: x, every: 1 us}

@@ -28,4 +28,4 @@ output:
   fields: null
   energy: {every: 1 us}
   probes:
-    - {name: centre, point: ["20 mm", "20 mm", "12.5 mm"], quantity: velocity, component: x, every: 0.1 us}
+    - {name: centre, point: ["20 mm", "20 mm", "12.5 mm"], quantity: velocity, component: x, every: 1 us}

@@ -266,8 +266,9 @@ def test_predicted_frames_are_the_frames_a_run_writes(run_deck_with, tmp_path, e
     m = _model(d)
     assert features.frames_of(d, m.n_steps, m.dt) == s["field_frames"]
     feat = features.features(d, m)
-    # displacement, velocity (3 per node) and stress (6 per element) of 28 nodes and 6 elements
-    assert feat["frame_values"] == 2 * 3 * 28 + 6 * 6
+    # displacement, velocity (3 per node) and stress (9 per element: fields.h5 writes the full
+    # tensor, arlequin/results/fields.py) of 28 nodes and 6 elements
+    assert feat["frame_values"] == 2 * 3 * 28 + 9 * 6
 
 
 def test_memory_estimate_matches_what_the_model_allocates():
@@ -297,3 +298,142 @@ def test_real_calibration_measures_finite_unit_costs(monkeypatch):
     assert cal.base > 0 and cal.sph_pair > 0 and cal.first_call["fe"] > 0
     assert all(v > 0 for v in cal.fe_elem.values())
     assert cal.seconds < 120
+
+
+# ----------------------------------------------------------------------------- runs that die, one sweep per folder
+def _kill_when_started(folder, marker: str, sig: int, found: list, timeout: float = 60.0) -> None:
+    """Send ``sig`` to the run of this sweep (a child of this process writing under ``folder``)
+    whose command line holds ``marker``, as a user or the kernel would; record its pid."""
+    import time
+    from pathlib import Path
+
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        for proc in Path("/proc").iterdir():
+            if not proc.name.isdigit():
+                continue
+            try:
+                ppid = int((proc / "stat").read_text().rsplit(")", 1)[1].split()[1])
+                cmd = (proc / "cmdline").read_bytes().decode(errors="replace").split("\0")
+            except (OSError, ValueError, IndexError):
+                continue
+            if ppid == os.getpid() and marker in cmd and any(a.startswith(str(folder)) for a in cmd):
+                os.kill(int(proc.name), sig)
+                found.append(int(proc.name))
+                return
+        time.sleep(0.01)
+
+
+def test_a_run_killed_by_a_signal_is_a_failed_row_and_a_rerun_redoes_only_failed_and_missing_runs(tmp_path):
+    import signal
+    import threading
+
+    out = tmp_path / "s"
+    found: list = []
+    # the second run is killed by SIGKILL as soon as it starts (its start-up alone takes > 1 s)
+    killer = threading.Thread(target=_kill_when_started, args=(out, "time.end=12e-6", signal.SIGKILL, found))
+    killer.start()
+    table = sweep(BAR, ["time.end=6e-6,12e-6"], out, jobs=1, base_overrides=TINY, plot=False, log=lambda m: None)
+    killer.join()
+    assert found, "the run to kill was never seen"
+    rows = {r["time.end"]: r for r in read_table(table)}
+    assert rows[6e-6]["status"] == "finished"
+    assert rows[12e-6]["status"] == "failed" and rows[12e-6]["diagnosis"].startswith("killed by SIGKILL")
+    # the same sweep again: the finished run is reused, only the failed one runs
+    log: list = []
+    sweep(BAR, ["time.end=6e-6,12e-6"], out, jobs=1, base_overrides=TINY, plot=False, log=log.append)
+    assert sum("reused" in line for line in log) == 1
+    assert [r["status"] for r in read_table(table)] == ["finished", "finished"]
+    # a run whose row is missing (its folder deleted) is run again, the other reused
+    folder = out / read_table(table)[0]["folder"]
+    stamp = (out / read_table(table)[1]["folder"] / "summary.json").stat().st_mtime_ns
+    (folder / "row.json").unlink()
+    log.clear()
+    sweep(BAR, ["time.end=6e-6,12e-6"], out, jobs=1, base_overrides=TINY, plot=False, log=log.append)
+    reused = [line for line in log if "reused" in line]
+    assert len(reused) == 1 and folder.name not in reused[0]
+    assert (out / read_table(table)[1]["folder"] / "summary.json").stat().st_mtime_ns == stamp
+    assert [r["status"] for r in read_table(table)] == ["finished", "finished"]
+
+
+def test_a_run_that_runs_out_of_memory_is_a_failed_out_of_memory_row(tmp_path, monkeypatch):
+    import sys
+
+    import arlequin.app.sweep as sw
+
+    # a worker whose allocation fails under an address-space limit, as a run past the memory
+    # it was given does (MemoryError, exit status 1)
+    grab = ("import resource; resource.setrlimit(resource.RLIMIT_AS, (2**30, 2**30)); "
+            "x = bytearray(2**31)")
+    monkeypatch.setattr(sw, "run_command", lambda deck, overrides, out: [sys.executable, "-c", grab])
+    row = run_one(BAR, TINY, str(tmp_path / "m"))
+    assert row["status"] == "failed" and row["diagnosis"].startswith("out of memory (exit status 1)")
+    assert "MemoryError" in row["diagnosis"]
+
+
+@pytest.mark.parametrize("rc, stderr, oom, expected", [
+    (-9, "", True, "out of memory (killed by SIGKILL"),
+    (-9, "", False, "killed by SIGKILL"),
+    (-15, "", False, "killed by SIGTERM"),
+    (-11, "", False, "killed by SIGSEGV"),
+    (143, "error: stopped", False, "stopped by SIGTERM (exit status 143)"),
+    (130, "", False, "stopped by SIGINT (exit status 130)"),
+    (2, "parts.bar.spacing: ... more memory than this machine has (1 GiB available)", False,
+     "out of memory: refused before the run"),
+    (1, "numpy._core._exceptions._ArrayMemoryError: Unable to allocate 7.1 PiB", False, "out of memory (exit status 1)"),
+    (2, "parts.bar.spacing: must be > 0", False, None),
+    (0, "", False, None),
+    (3, "", False, None),
+])
+def test_every_way_a_run_dies_has_its_reason(rc, stderr, oom, expected):
+    from arlequin.app.sweep import failure
+
+    got = failure(rc, stderr, oom)
+    assert (got is None) if expected is None else got.startswith(expected), got
+
+
+def test_a_second_sweep_on_one_folder_is_refused_and_a_dead_holders_lock_is_taken_over(tmp_path):
+    import signal
+    import subprocess
+    import sys
+
+    from arlequin.app.sweep import SweepLock, SweepLocked
+    from tests.children import read_lines
+
+    out = tmp_path / "s"
+    holder = subprocess.Popen(
+        [sys.executable, "-c", "import sys, time\nfrom arlequin.app.sweep import SweepLock\n"
+         "lock = SweepLock(sys.argv[1]).acquire()\nprint('held', flush=True)\ntime.sleep(120)", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert read_lines(holder, 1) == ["held"]
+        record = json.loads((out / SweepLock.NAME).read_text())
+        assert record["pid"] == holder.pid and record["start"] and record["host"]
+        with pytest.raises(SweepLocked, match=f"in use by another sweep \\(pid {holder.pid} "):
+            sweep(BAR, ["materials.concrete.density=-1"], out, base_overrides=TINY, plot=False, log=lambda m: None)
+        res = CliRunner().invoke(main, ["sweep", BAR, "--vary", "materials.concrete.density=-1", "-o", str(out)])
+        assert res.exit_code == 2 and f"pid {holder.pid}" in res.output and "another --output" in res.output
+        assert not (out / "sweep.csv").exists()
+    finally:
+        holder.send_signal(signal.SIGKILL)
+        holder.communicate(timeout=30)
+    # the holder died without removing its lock file: the next sweep takes it over and runs
+    assert (out / SweepLock.NAME).exists()
+    table = sweep(BAR, ["materials.concrete.density=-1"], out, base_overrides=TINY, plot=False, log=lambda m: None)
+    assert [r["status"] for r in read_table(table)] == ["deck_error"]
+    assert not (out / SweepLock.NAME).exists()  # released at the end
+
+
+def test_a_lock_record_is_alive_only_for_the_same_pid_and_start_time():
+    import socket
+    import subprocess
+    import sys
+
+    from arlequin.app.sweep import _alive, _process_start
+
+    me = {"pid": os.getpid(), "start": _process_start(os.getpid()), "host": socket.gethostname()}
+    assert _alive(me)
+    assert not _alive({**me, "start": "0"})  # a recycled pid: another process
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    assert not _alive({**me, "pid": int(dead.stdout)})
+    assert _alive({**me, "host": "another-host"})  # cannot be checked from here: kept

@@ -1,8 +1,10 @@
 """Reading decks: the DECK.md example loads; bad decks name every problem with path and line."""
 
+import codecs
 import hashlib
 import json
 import pickle
+import re
 from pathlib import Path
 
 import numpy as np
@@ -165,7 +167,7 @@ def test_deck_file_records_its_path_and_folder(tmp_path):
 
 
 def test_missing_deck_file_is_a_deck_error(tmp_path):
-    with pytest.raises(DeckError, match="cannot read the deck file"):
+    with pytest.raises(DeckError, match="nope.yaml: no such deck file"):
         load_deck(tmp_path / "nope.yaml")
 
 
@@ -313,7 +315,7 @@ BAD_DECKS = [
      "component: x}\n    - {name: centre, point"), "output.probes.1.name", 'point: ["18 mm"',
      'duplicate probe name, got "centre"'),
     ("yaml_syntax_error", ("  safety: 0.8 ", "  safety: 0.8: 1 "), "", "safety: 0.8: 1",
-     "invalid YAML: mapping values are not allowed here"),
+     "invalid YAML: a ':' that cannot start a value here"),
 ]  # fmt: skip
 
 
@@ -329,8 +331,8 @@ def test_bad_deck_names_the_key_path_and_line(tmp_path, old_new, path, fragment,
     assert matching, f"no issue at {path} with {rule!r} in:\n{error}"
     line = line_of(text, fragment)
     assert matching[0].line == line, str(error)
-    where = f"{path or 'deck'} (line {line}): "
-    assert where + rule in str(error)
+    where = rf"{re.escape(path or 'deck')} \(line {line}(, column \d+)?\): "
+    assert re.search(where + re.escape(rule), str(error)), str(error)
     assert len(error.issues) == 1, str(error)
 
 
@@ -555,12 +557,12 @@ def test_every_problem_of_a_mazars_material_is_reported_at_once(tmp_path):
 
 
 def test_the_material_union_is_the_registry():
-    from arlequin.deck.schema import MaterialSpec, material_spec, union_choices
+    from arlequin.deck.schema import MaterialSpec, material_adapter, material_spec, union_choices
     from arlequin.materials import MATERIALS, rigid
 
     assert union_choices(material_spec()) == ("model", tuple(MATERIALS))
     assert all(issubclass(module.Spec, MaterialSpec) for module in MATERIALS.values())
-    spec = MaterialSpec.model_validate({"model": "rigid", "density": "7850 kg/m^3"})
+    spec = material_adapter().validate_python({"model": "rigid", "density": "7850 kg/m^3"})
     assert type(spec) is rigid.Spec and spec.density == 7850.0
 
 
@@ -649,3 +651,174 @@ def test_minimal_deck_of_the_docs_loads(tmp_path):
     deck = load_deck_text(text, tmp_path)
     assert deck.parts["bar"].mesh.box.max == (0.036, 0.005, 0.005)
     assert deck.output.fields.every == 22e-6 / 50
+
+
+# ------------------------------------------------------------------------------ inputs that are not decks
+def _file_problem(tmp_path, data: bytes) -> DeckError:
+    path = tmp_path / "deck.yaml"
+    path.write_bytes(data)
+    with pytest.raises(DeckError) as info:
+        load_deck(path)
+    return info.value
+
+
+@pytest.mark.parametrize(
+    ("data", "rule", "line", "column"),
+    [
+        (BAR.encode()[:30] + b"\x00" + BAR.encode()[30:], "the file holds NUL bytes", 1, 31),
+        (BAR.replace("Gaussian", "Gau\u00dfian").encode("latin-1"), "not UTF-8 text (byte 0xdf)", 1, 22),
+        (b"title: ok\nparts: \xff\n", "not UTF-8 text (byte 0xff)", 2, 8),
+        (BAR.encode("utf-16"), "the file is UTF-16 text: save it as UTF-8", None, None),
+        (codecs.BOM_UTF32_BE + BAR.encode("utf-32-be"), "the file is UTF-32 text", None, None),
+    ],
+    ids=["nul", "latin1", "bad_byte", "utf16", "utf32"],
+)
+def test_bytes_that_are_not_utf8_text_are_a_deck_error_at_their_line_and_column(
+    tmp_path, data, rule, line, column
+):
+    error = _file_problem(tmp_path, data)
+    (issue,) = error.issues
+    assert rule in issue.rule and str(tmp_path / "deck.yaml") in issue.rule
+    assert (issue.line, issue.column) == (line, column), str(error)
+
+
+def test_a_utf8_byte_order_mark_is_allowed_and_kept_in_the_hash(tmp_path):
+    path = tmp_path / "bar.yaml"
+    path.write_bytes(codecs.BOM_UTF8 + BAR.encode())
+    deck = load_deck(path)
+    assert deck.sha256 == hashlib.sha256(codecs.BOM_UTF8 + BAR.encode()).hexdigest()
+
+
+def test_empty_file_folder_and_missing_file_are_deck_errors(tmp_path):
+    for data in (b"", b"   \n# only a comment\n"):
+        assert str(_file_problem(tmp_path, data)) == "deck: the deck is empty"
+    with pytest.raises(DeckError, match="is a folder, not a deck file"):
+        load_deck(tmp_path)
+    with pytest.raises(DeckError, match="no such deck file"):
+        load_deck(tmp_path / "missing.yaml")
+    big = tmp_path / "big.yaml"
+    with big.open("wb") as stream:
+        stream.truncate(17 * 2**20)  # a sparse file of zeros
+    with pytest.raises(DeckError, match="larger than 16 MiB"):
+        load_deck(big)
+
+
+def test_control_characters_and_lone_surrogates_are_refused_at_their_place(tmp_path):
+    error = problems(edit("title: Bar", "title: B\x07ar"), tmp_path=tmp_path)
+    assert str(error) == (
+        "deck (line 1, column 9): invalid YAML: the character U+0007 (a control character) "
+        "is not allowed in YAML text"
+    )
+    error = problems(edit("title: Bar with", 'title: "\\ud800 Bar" #'), tmp_path=tmp_path)
+    assert [(i.path, i.line) for i in error.issues] == [("title", 1)]
+    assert "lone surrogate" in str(error)
+    error = problems(BAR, ["title=\udcff"], tmp_path)
+    assert str(error) == "title (--set): an override must be UTF-8 text"
+
+
+def test_alias_bomb_is_refused_while_composing_before_anything_is_built(tmp_path):
+    bomb = "a0: &a0 [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
+        f"a{i}: &a{i} [{', '.join([f'*a{i - 1}'] * 10)}]\n" for i in range(1, 9)
+    )  # 10^9 values once expanded, 90 written
+    error = problems(bomb + BAR, tmp_path=tmp_path)
+    (issue,) = error.issues
+    assert issue.rule.startswith("invalid YAML: expands to more than 1000000 values")
+    assert issue.line == 6  # where the expansion first passes the bound
+
+
+def test_nesting_deeper_than_the_bound_is_refused_with_its_line_and_column(tmp_path):
+    from arlequin.deck.load import MAX_YAML_DEPTH
+
+    error = problems("title: " + "[" * 10_000 + "]" * 10_000 + "\n", tmp_path=tmp_path)
+    assert str(error) == f"deck (line 1, column {8 + MAX_YAML_DEPTH - 1}): invalid YAML: nests deeper than 32 levels"
+    block = "".join("  " * i + f"k{i}:\n" for i in range(40))
+    assert "nests deeper than 32 levels" in str(problems(block, tmp_path=tmp_path))
+    chain = "a0: &a0 [[[[[[[[[[x]]]]]]]]]]\n" + "".join(f"a{i}: &a{i} [[[*a{i - 1}]]]\n" for i in range(1, 9))
+    assert "nests deeper than 32 levels once its aliases are expanded" in str(problems(chain, tmp_path=tmp_path))
+
+
+@pytest.mark.parametrize(
+    ("old_new", "words", "fragment", "column"),
+    [
+        (("    model: elastic ", "   model: elastic "), "this line is indented to column 5, but the keys of its "
+         "mapping (line 5) are at column 4: indent the keys of one mapping alike", "density: 2300", 5),
+        (("  safety: 0.8 ", "  safety: [0.8 "), "the list opened with '[' (line 42) expects ',' or ']' here",
+         None, None),
+        (("title: Bar", "title: 'Bar"), "the quoted string (line 1) is not closed", None, None),
+        (("  end: 25 us", "\tend: 25 us"), "a tab character: YAML indents with spaces only", "\tend:", 1),
+        (("  end: 25 us", "  end: *t"), "the alias *t names no anchor &t defined above it", "end: *t", 8),
+        (("  end: 25 us", "  end: !!python/object:os.system 25"),
+         "the tag !!python/object:os.system is not allowed", "end: !!python", 8),
+        (("loads: []", "loads: []\n---"), "a second document ('---'): a deck is one YAML document", "---", 1),
+    ],
+    ids=["indentation", "unclosed_list", "unclosed_quote", "tab", "undefined_alias", "tag", "two_documents"],
+)
+def test_yaml_syntax_errors_are_in_plain_words_with_line_and_column(tmp_path, old_new, words, fragment, column):
+    text = edit(*old_new)
+    (issue,) = problems(text, tmp_path=tmp_path).issues
+    assert issue.rule.startswith("invalid YAML: " + words), issue.rule
+    assert issue.line is not None and issue.column is not None
+    if fragment is not None:
+        assert (issue.line, issue.column) == (line_of(text, fragment), column), str(issue)
+    assert "<block" not in issue.rule and "<stream" not in issue.rule
+
+
+OUT_OF_RANGE = [
+    # key, value, path of the issue, rule
+    ("parts.bar_fe.mesh.box.cells", "[100001, 100001, 100001]", "parts.bar_fe.mesh.box.cells",
+     "gives 1e+15 elements and 1e+15 nodes, more than the 2147483647 that int32 indices can count"),
+    ("parts.bar_fe.mesh.box.cells", "[2147483648, 1, 1]", "parts.bar_fe.mesh.box.cells.0",
+     "must be an integer <= 2147483647"),
+    ("parts.bar_fe.mesh.box.cells", "[0x" + "f" * 1000 + ", 1, 1]", "parts.bar_fe.mesh.box.cells.0",
+     "must be an integer <= 2147483647, got an integer of 4000 bits"),
+    ("parts.bar_sph.spacing", "1e-7", "parts.bar_sph.spacing",
+     "gives about 3.25e+14 particles in its region, more than the 2147483647"),
+    ("parts.bar_sph.spacing", "5e-324", "parts.bar_sph.spacing", "must be >= 1e-09 m"),
+    ("couplings.0.gauss", "1000", "couplings.0.gauss", "must be an integer <= 32"),
+    ("output.extrema.0.count", str(2**63), "output.extrema.0.count", "must be an integer <= 1000000"),
+    ("time.max_steps", "1e30", "time.max_steps", "must be an integer <= 1000000000000000"),
+    ("time.safety", "1e-300", "time.safety", "must be in [1e-06, 100]"),
+    ("time.end", "1e308", "time.end", "must be <= 1e+06 s"),
+    ("time.dt", "5e-324", "time.dt", "must be >= 1e-15 s"),
+    ("materials.concrete.density", "1e9", "materials.concrete.density", "must be <= 100000 kg/m^3"),
+    ("materials.concrete.density", "1" * 400, "materials.concrete.density", "must be finite"),
+    ("materials.concrete.young", "1e20 GPa", "materials.concrete.young", "must be <= 1e+13 Pa"),
+    ("materials.concrete.young", "1e9999999 GPa", "materials.concrete.young", "must be finite"),
+    ("parts.bar_sph.region.box.max", "[1e6, 1, 1]", "parts.bar_sph.region.box.max.0", "must be <= 100000 m"),
+    ("parts.bar_sph.hourglass", "1e12", "parts.bar_sph.hourglass", "must be in [0, 1000]"),
+    ("initial.0.velocity", "[1e9, 0, 0]", "initial.0.velocity.0", "the speed of light at most"),
+    ("initial.0.velocity", "['1" + "0" * 400 + "*x', 0, 0]", "initial.0.velocity.0",
+     "a number beyond the float range"),
+    ("initial.0.velocity", "['" + "-" * 150 + "x', 0, 0]", "initial.0.velocity.0", "nested deeper than 100"),
+    ("constraints.0", "{velocity: [1, null, null], where: {plane: {x: 0}}, history: [[0, 0], [1e7, 1]]}",
+     "constraints.0.history.1.0", "must be <= 1e+06 s"),
+]
+
+
+@pytest.mark.parametrize(("key", "value", "path", "rule"), OUT_OF_RANGE,
+                         ids=[f"{c[0].rsplit('.', 1)[-1]}_{i}" for i, c in enumerate(OUT_OF_RANGE)])
+def test_numbers_out_of_range_are_refused_when_read_before_anything_is_allocated(
+    tmp_path, key, value, path, rule
+):
+    error = problems(BAR, [f"{key}={value}"], tmp_path)
+    matching = [i for i in error.issues if i.path == path and rule in str(i)]
+    assert matching, f"no issue at {path} with {rule!r} in:\n{error}"
+
+
+def test_bad_input_files_exit_2_from_the_command_line_without_traceback(tmp_path):
+    from click.testing import CliRunner
+
+    from arlequin.cli import main
+
+    cases = {
+        "nul.yaml": BAR.encode().replace(b"materials", b"mat\x00erials"),
+        "latin1.yaml": "title: caf\u00e9\n".encode("latin-1") + BAR.encode(),
+        "empty.yaml": b"",
+        "syntax.yaml": edit("    model: elastic ", "   model: elastic ").encode(),
+        "cells.yaml": edit("cells: [50, 10, 10]", "cells: [100001, 100001, 100001]").encode(),
+    }
+    for name, data in cases.items():
+        (tmp_path / name).write_bytes(data)
+        res = CliRunner().invoke(main, ["validate", "--no-estimate", str(tmp_path / name)], catch_exceptions=False)
+        assert res.exit_code == 2, (name, res.output)
+        assert "Traceback" not in res.output and str(tmp_path / name) in res.output, res.output

@@ -11,10 +11,12 @@ from arlequin.fe.mesh import (
     MeshError,
     box_mesh,
     corner_jacobians,
+    drop_elements,
     node_element_csr,
     orient_hexahedra,
     read_mesh,
 )
+from arlequin.stepping.solver import Observer
 
 
 def test_box_mesh_counts_numbering_and_right_handed_vtk_order():
@@ -153,3 +155,91 @@ def test_unreadable_file_gives_a_mesh_error(tmp_path):
     path.write_text("not a mesh")
     with pytest.raises(MeshError, match="cannot read"):
         read_mesh(path)
+
+
+# ----------------------------------------------------------------------------- holes in a box
+def test_drop_elements_removes_a_hole_and_only_the_nodes_no_element_uses():
+    X, conn = box_mesh([0, 0, 0], [4, 4, 4], [4, 4, 4])
+    centroids = X[conn].mean(axis=1)
+    hole = np.all((centroids > 1) & (centroids < 3), axis=1)  # the central 2 x 2 x 2 elements
+    X2, conn2, new_id = drop_elements(X, conn, ~hole)
+    assert conn2.shape == (64 - 8, 8) and conn2.dtype == np.int32
+    # of the 27 nodes of the hole only its centre belongs to no remaining element
+    assert X2.shape == (125 - 1, 3)
+    assert new_id[62] == -1 and np.array_equal(X[62], [2.0, 2.0, 2.0])
+    np.testing.assert_array_equal(np.unique(conn2), np.arange(len(X2)))  # no orphan node
+    # same elements, same corner positions, same order
+    np.testing.assert_array_equal(X2[conn2], X[conn[~hole]])
+    assert np.all(corner_jacobians(X2, conn2) > 0)
+
+
+HOLED = """
+materials:
+  steel: {{model: elastic, density: 7800, young: 200 GPa, poisson: 0.3}}
+parts:
+  plate:
+    kind: fe
+    material: steel
+    mesh:
+      box: {{min: [0, 0, 0], max: ["4 mm", "4 mm", "2 mm"], cells: [4, 4, 2]}}
+      without:
+        - box: {{min: ["1 mm", "1 mm", "-1 mm"], max: ["3 mm", "3 mm", "3 mm"]}}
+        {more}
+initial:
+  - velocity: ["1 m/s", 0, 0]
+time: {{end: 2 us}}
+output: {{fields: null}}
+"""
+
+
+def test_a_box_mesh_with_a_hole_builds_and_translates_rigidly():
+    from pathlib import Path
+
+    from arlequin.deck import load_deck_text
+    from arlequin.model.builder import build_model
+    from arlequin.stepping.solver import run
+
+    model = build_model(load_deck_text(HOLED.format(more=""), Path("."), []))
+    zone = model.zones[0]
+    # 4 x 4 x 2 elements less the 2 x 2 x 2 through-hole; 5 x 5 x 3 nodes less the 3 interior
+    # nodes of the hole's axis line (x = y = 2 mm), which no remaining element uses
+    assert zone.physics.conn.shape[0] == 32 - 8 and zone.n == 75 - 3
+    np.testing.assert_array_equal(np.unique(zone.physics.conn), np.arange(zone.n))
+    # lumped masses sum to the holed plate's mass: rho (16 - 4) x 2 mm^3
+    np.testing.assert_allclose(zone.mass.sum(), 7800 * 24e-9, rtol=1e-12)
+
+    class _Last(Observer):
+        def due(self, step, t, model, dt):
+            return step == model.n_steps
+
+        def sample(self, step, t, model, bal, dt, last=False):
+            self.t = t
+
+    obs = _Last()
+    run(model, obs)
+    # a uniform velocity is a rigid motion: no strain, every node moved by v t
+    assert model.n_steps > 5
+    np.testing.assert_allclose(zone.u[:, 0], 1.0 * obs.t, rtol=1e-12)
+    np.testing.assert_allclose(zone.u[:, 1:], 0.0, atol=1e-18)
+
+
+def test_a_hole_that_removes_every_element_is_a_deck_error():
+    from pathlib import Path
+
+    from arlequin.deck import DeckError, load_deck_text
+    from arlequin.model.builder import build_model
+
+    everything = '- sphere: {centre: ["2 mm", "2 mm", "1 mm"], radius: "5 mm"}'
+    with pytest.raises(DeckError, match=r"parts\.plate\.mesh\.without.*removes all 32 elements"):
+        build_model(load_deck_text(HOLED.format(more=everything), Path("."), []))
+
+
+def test_without_is_only_for_box_meshes(tmp_path):
+    from arlequin.deck import DeckError, load_deck_text
+
+    meshio.write_points_cells(tmp_path / "m.vtu", *box_mesh([0, 0, 0], [1, 1, 1], [1, 1, 1])[:1],
+                              [("hexahedron", box_mesh([0, 0, 0], [1, 1, 1], [1, 1, 1])[1])])
+    text = HOLED.format(more="").replace(
+        'box: {min: [0, 0, 0], max: ["4 mm", "4 mm", "2 mm"], cells: [4, 4, 2]}', "file: m.vtu")
+    with pytest.raises(DeckError, match=r"without.*only with box"):
+        load_deck_text(text, tmp_path, [])

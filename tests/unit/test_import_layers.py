@@ -15,8 +15,6 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-import pytest
-
 import arlequin
 
 ROOT = Path(arlequin.__file__).resolve().parent
@@ -27,14 +25,6 @@ APPLICATION = ("arlequin.app", "arlequin.cli")
 #: circles known in modules this test's author does not own, each as the edge that closes it
 #: (importer, imported): left out of the general check and asserted gone by a strict xfail, so
 #: its fix is noticed (XPASS fails) and the entry then removed
-KNOWN_CIRCLES = {
-    ("arlequin.sph.zone", "arlequin.sph.spectrum"):
-        "sph.zone defers `from arlequin.sph.spectrum import dt_spectrum` inside SPHZone._spectrum, "
-        "and sph.spectrum imports SPHZone from sph.zone (reported to the lead, 2026-12-18)",
-    ("arlequin.deck.types", "arlequin.deck.schema"):
-        "deck.types defers `from arlequin.deck.schema import material_adapter` inside MaterialSpec.model_validate, "
-        "and deck.schema imports its building blocks from deck.types (reported to the lead, 2026-12-18)",
-}
 
 
 def _module_name(path: Path) -> str:
@@ -127,32 +117,9 @@ def test_relative_imports_resolve_against_the_importing_package(tmp_path):
     assert got == {"arlequin.sub.n", "arlequin.top"}
 
 
-def _reaches(graph: dict[str, set[str]], start: str, goal: str) -> bool:
-    seen, todo = set(), [start]
-    while todo:
-        m = todo.pop()
-        if m == goal:
-            return True
-        if m not in seen:
-            seen.add(m)
-            todo.extend(graph.get(m, ()))
-    return False
-
-
 def test_no_module_of_arlequin_imports_itself_back_through_a_circle():
-    cycle = find_cycle(import_graph(), skip=frozenset(KNOWN_CIRCLES))
+    cycle = find_cycle(import_graph(), skip=frozenset())
     assert cycle is None, "import circle: " + " -> ".join(cycle)
-
-
-@pytest.mark.parametrize("edge", [
-    pytest.param(edge, marks=pytest.mark.xfail(strict=True, reason=why), id=f"{edge[0]}->{edge[1]}")
-    for edge, why in KNOWN_CIRCLES.items()
-])
-def test_known_circle_is_gone(edge):
-    importer, imported = edge
-    graph = import_graph()
-    closed = imported in graph[importer] and _reaches(graph, imported, importer)
-    assert not closed, f"import circle: {importer} -> {imported} -> ... -> {importer}"
 
 
 def test_physics_packages_never_import_the_application_or_the_command_line():

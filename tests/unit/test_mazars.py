@@ -17,7 +17,6 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize_scalar
 
-from arlequin.deck.schema import MaterialSpec
 from arlequin.materials import build_material
 from arlequin.materials import mazars as M
 from arlequin.materials.elastic import elastic_stress
@@ -117,7 +116,7 @@ def uniaxial_peak(params, sign, e_max):
 
 
 # ------------------------------------------------------------------------------ eigenvalues
-def test_jacobi_eigenvalues_match_lapack_including_repeated_ones():
+def test_closed_form_eigenvalues_match_lapack_including_repeated_ones():
     rng = np.random.default_rng(1)
     mats = [rng.normal(size=(3, 3)) for _ in range(200)]
     mats = [0.5 * (m + m.T) for m in mats]
@@ -464,7 +463,7 @@ def test_results_do_not_depend_on_the_thread_count():
 
 
 def test_build_from_a_deck_spec_packs_the_parameters_and_marks_the_damage_column():
-    spec = MaterialSpec.model_validate(
+    spec = M.Spec.model_validate(
         {"model": "mazars", "density": 2300, "young": "30 GPa", "poisson": 0.22,
          "tensile_strength": "19.3 MPa", "At": 1.0, "Bt": 978.32, "Ac": 1.2, "Bc": 199.67,
          "delay": {"a": 1.0, "tau_c": "8 us"}}

@@ -15,7 +15,7 @@ import h5py
 import numpy as np
 import pytest
 
-from arlequin.results.fields import Block, FieldWriter, read_fields
+from arlequin.results.fields import Block, FieldWriter, read_fields, symmetric_to_full
 from tests.children import kill, read_lines
 
 posix_only = pytest.mark.skipif(os.name != "posix", reason="SIGKILL is POSIX")
@@ -45,6 +45,14 @@ MODEL = textwrap.dedent("""
 
     def frame_value(k, var, shape):
         return k * 1000.0 + np.arange(np.prod(shape)).reshape(shape) * 1e-3 + OFFSET[var]
+
+    def stored_value(k, var, shape):
+        # frame_value as stored: a 6-column (symmetric tensor) value as its 9 components
+        a = frame_value(k, var, shape)
+        if a.ndim == 2 and a.shape[1] == 6:
+            i = np.array([0, 3, 5, 3, 1, 4, 5, 4, 2])  # xx xy xz yx yy yz zx zy zz of xx yy zz xy yz xz
+            return a[:, i]
+        return a
 
     def frame_data(blocks, k):
         return {b.name: {v: frame_value(k, v, b.shape(v)) for v in b.variables} for b in blocks}
@@ -94,11 +102,11 @@ def _write_run(out: Path, n_frames: int, **kw) -> list:
 
 
 def check_xdmf(
-    out: Path, blocks: list[Block] | None = None, *, values: bool = True, tensor6: str = "Tensor6"
+    out: Path, blocks: list[Block] | None = None, *, values: bool = True, name: str = "fields.xdmf"
 ) -> list[float]:
-    """Parse fields.xdmf, check every HDF reference (exists, declared shape and type) and, with
-    ``values``, the data of every frame listed; return the listed times."""
-    root = ET.parse(out / "fields.xdmf").getroot()
+    """Parse fields.xdmf (or ``name``), check every HDF reference (exists, declared shape and
+    type) and, with ``values``, the data of every frame listed; return the listed times."""
+    root = ET.parse(out / name).getroot()
     assert root.tag == "Xdmf" and root.get("Version") == "3.0"
     (domain,) = list(root)
     collections = domain.findall("Grid")
@@ -117,7 +125,7 @@ def check_xdmf(
                 assert grid.get("GridType") == "Uniform"
                 times.append(float(grid.find("Time").get("Value")))
                 topo, geom = grid.find("Topology"), grid.find("Geometry")
-                assert topo.get("TopologyType") in ("Hexahedron", "Polyvertex")
+                assert topo.get("TopologyType") in ("Hexahedron", "Triangle", "Polyvertex")
                 assert geom.get("GeometryType") == "XYZ"
                 for item in grid.iter("DataItem"):
                     assert item.get("Format") == "HDF"
@@ -134,13 +142,12 @@ def check_xdmf(
                     item = att.find("DataItem")
                     dims = [int(s) for s in item.get("Dimensions").split()]
                     ncomp = dims[1] if len(dims) == 2 else 1
-                    assert att.get("AttributeType") == {1: "Scalar", 3: "Vector", 6: tensor6}[ncomp]
+                    assert att.get("AttributeType") == {1: "Scalar", 3: "Vector", 9: "Tensor"}[ncomp]
                     assert dims[0] == (n_points if att.get("Center") == "Node" else n_cells)
                     if values:
                         fname, h5path = item.text.strip().split(":")
-                        expect = model["frame_value"](
-                            k, att.get("Name"), tuple(dims) if ncomp > 1 else (dims[0],)
-                        )
+                        given = (dims[0], 6) if ncomp == 9 else tuple(dims) if ncomp > 1 else (dims[0],)
+                        expect = model["stored_value"](k, att.get("Name"), given)
                         assert np.array_equal(files[fname][h5path][()], expect), (k, h5path)
             times_per_block.append(times)
     finally:
@@ -163,12 +170,12 @@ def test_frames_read_back_with_h5py_equal_what_was_written(tmp_path):
             for b in blocks:
                 for v in b.variables:
                     assert np.array_equal(
-                        f[f"frames/{b.name}/{v}/{key}"][()], model["frame_value"](k, v, b.shape(v))
+                        f[f"frames/{b.name}/{v}/{key}"][()], model["stored_value"](k, v, b.shape(v))
                     )
     series = read_fields(tmp_path)
     assert np.array_equal(series.times, [model["frame_time"](k) for k in range(5)])
     assert series.metadata == METADATA
-    assert series.blocks["fe"].variables["stress"].shape == (5, 8, 6)
+    assert series.blocks["fe"].variables["stress"].shape == (5, 8, 9)
     assert np.array_equal(
         series.blocks["sph"].variables["density"][3], model["frame_value"](3, "density", (40,))
     )
@@ -179,33 +186,45 @@ def test_xdmf_parses_and_references_existing_datasets_with_the_declared_shapes(t
     assert check_xdmf(tmp_path, blocks) == [model["frame_time"](k) for k in range(4)]
 
 
-def test_float32_storage_is_declared_with_precision_4_and_matrix_type_is_optional(tmp_path):
-    _write_run(tmp_path, 2, dtype=np.float32, fsync=False, tensor6_type="Matrix")
+def test_symmetric_tensors_are_stored_as_full_row_major_tensors_in_the_writers_order():
+    # xx yy zz xy yz xz = 1..6 -> [[xx xy xz] [xy yy yz] [xz yz zz]] row by row
+    s = np.array([[1.0, 2.0, 3.0, 4.0, 5.0, 6.0]])
+    full = symmetric_to_full(s).reshape(3, 3)
+    assert np.array_equal(full, [[1, 4, 6], [4, 2, 5], [6, 5, 3]])
+    assert np.array_equal(full, full.T)
+
+
+def test_float32_storage_is_declared_with_precision_4(tmp_path):
+    _write_run(tmp_path, 2, dtype=np.float32, fsync=False)
     root = ET.parse(tmp_path / "fields.xdmf").getroot()
     precisions = {i.get("Precision") for a in root.iter("Attribute") for i in a.iter("DataItem")}
     assert precisions == {"4"}
-    check_xdmf(tmp_path, values=False, tensor6="Matrix")
+    check_xdmf(tmp_path, values=False)
     s = read_fields(tmp_path)
     assert s.blocks["fe"].variables["displacement"].dtype == np.float32
 
 
-def test_meshio_time_series_reader_reads_the_last_block_series(tmp_path):
-    # meshio's reader (a stand-in for ParaView here) takes the last temporal collection.
+def test_meshio_time_series_reader_reads_every_block_from_its_own_xdmf(tmp_path):
+    # meshio's TimeSeriesReader takes the last temporal collection of a file only: each block's
+    # fields.<block>.xdmf holds that block alone, and lists the same frames as fields.xdmf.
     meshio = pytest.importorskip("meshio")
     blocks = _write_run(tmp_path, 3)
-    sph = blocks[1]
-    with meshio.xdmf.TimeSeriesReader(tmp_path / "fields.xdmf") as reader:
-        points, cells = reader.read_points_cells()
-        assert np.array_equal(points, sph.points)
-        assert cells[0].type == "vertex" and len(cells[0].data) == sph.n_points
-        assert reader.num_steps == 3
-        for k in range(3):
-            t, point_data, cell_data = reader.read_data(k)
-            assert t == model["frame_time"](k)
-            assert np.array_equal(point_data["stress"], model["frame_value"](k, "stress", (40, 6)))
-            assert np.array_equal(
-                cell_data["density"][0], model["frame_value"](k, "density", (40,))
+    cell_type = {"hexahedron": "hexahedron", "points": "vertex"}
+    for b in blocks:
+        assert check_xdmf(tmp_path, [b], name=f"fields.{b.name}.xdmf") == check_xdmf(tmp_path)
+        with meshio.xdmf.TimeSeriesReader(tmp_path / f"fields.{b.name}.xdmf") as reader:
+            points, cells = reader.read_points_cells()
+            assert np.array_equal(points, b.points)
+            assert cells[0].type == cell_type[b.kind] and np.array_equal(
+                cells[0].data, b.connectivity() if b.kind == "hexahedron" else np.arange(b.n_points)[:, None]
             )
+            assert reader.num_steps == 3
+            for k in range(3):
+                t, point_data, cell_data = reader.read_data(k)
+                assert t == model["frame_time"](k)
+                for v, (center, _) in b.variables.items():
+                    got = point_data[v] if center == "node" else cell_data[v][0]
+                    assert np.array_equal(got, model["stored_value"](k, v, b.shape(v))), (b.name, v)
 
 
 def test_frames_beyond_expected_go_to_further_segments_and_read_back(tmp_path):
@@ -225,6 +244,11 @@ def test_frames_beyond_expected_go_to_further_segments_and_read_back(tmp_path):
     _write_run(tmp_path, 2, expected_frames=3, fsync=False)
     assert [p.name for p in tmp_path.glob("fields*.h5")] == ["fields.h5"]
     assert read_fields(tmp_path).times.size == 2
+    # ... and the block XDMFs of blocks the new run does not have
+    (tmp_path / "fields.gone.xdmf").write_text("<Xdmf/>")
+    blocks = model["make_blocks"]()
+    FieldWriter(tmp_path, blocks[:1], {}, fsync=False).close()
+    assert sorted(p.name for p in tmp_path.glob("*.xdmf")) == ["fields.fe.xdmf", "fields.xdmf"]
 
 
 def test_an_invalid_frame_is_rejected_before_anything_is_written(tmp_path):
@@ -318,7 +342,7 @@ def test_sigkill_half_way_leaves_readable_fields_with_every_reported_frame(tmp_p
     assert series.times.size >= len(listed)
     for k in range(last + 1):
         assert np.array_equal(
-            series.blocks["sph"].variables["stress"][k], model["frame_value"](k, "stress", (40, 6))
+            series.blocks["sph"].variables["stress"][k], model["stored_value"](k, "stress", (40, 6))
         )
 
 
@@ -341,6 +365,10 @@ def test_sigkill_at_random_moments_of_a_busy_writer_never_loses_a_reported_frame
         reported += _kill(proc)
         listed = check_xdmf(out)
         assert len(listed) >= int(reported[-1]) + 1
+        # each block's own XDMF, rewritten after fields.xdmf: the same frames, or one fewer
+        for name in ("fe", "sph"):
+            part = check_xdmf(out, name=f"fields.{name}.xdmf")
+            assert part == listed[: len(part)] and len(part) >= len(listed) - 1
         series = read_fields(out)
         assert series.times.size >= len(listed)
         k = len(listed) - 1

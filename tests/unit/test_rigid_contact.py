@@ -12,7 +12,7 @@ from arlequin.app.runner import run_deck
 from arlequin.contact.rigid import RigidBody, Shape, profile_distance
 from arlequin.deck import load_deck_text
 from arlequin.model.builder import build_model
-from arlequin.stepping.solver import run
+from arlequin.stepping.solver import Observer, run
 from tests.unit.impact_scene import ogive_into_block
 
 SHAPES = {
@@ -134,7 +134,9 @@ output:
 """
 
 
-class _Rows:
+class _Rows(Observer):
+    """An observer that keeps a row of the balance at every step."""
+
     def __init__(self):
         self.rows = []
 

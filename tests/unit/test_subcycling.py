@@ -13,7 +13,7 @@ import pytest
 
 from arlequin.deck import DeckError, load_deck_text
 from arlequin.model.builder import build_model
-from arlequin.stepping.solver import run
+from arlequin.stepping.solver import Observer, run
 from arlequin.stepping.subcycling import SubcycledFE
 
 DECK = """
@@ -53,7 +53,7 @@ def _model(ratio, subcycling, end=22e-6, extra="", overrides=()):
     return build_model(load_deck_text(text, Path("."), list(overrides)))
 
 
-class _Rows:
+class _Rows(Observer):
     """Observer keeping the balance and the probe at every sample."""
 
     def __init__(self):
@@ -155,7 +155,7 @@ def test_large_step_nodes_hold_their_velocity_between_coarse_times_and_move_line
     # the L nodes of E_large only (those on E_small also get its fine impulses)
     large = np.setdiff1d(z.physics.subcycle.large, z.physics.subcycle.sub_nodes)
 
-    class Fine:
+    class Fine(Observer):
         def __init__(self):
             self.v, self.u = [], []
 

@@ -92,6 +92,11 @@ def test_every_zone_physics_answers_the_interface_with_the_documented_shapes(kin
     if cells == "hexahedron":
         assert conn.shape == (m, 8) and conn.dtype == np.int32
         where = "cell"
+    elif cells == "triangle":  # a rigid body's surface, its vertices showing the body's one point
+        assert kind == "rigid" and conn.ndim == 2 and conn.shape[1] == 3 and conn.dtype == np.int32
+        points, source = z.field_points(np.zeros((n, 3)))
+        assert points.shape == (conn.max() + 1, 3) and np.array_equal(source, np.zeros(len(points)))
+        where = "node"
     else:
         assert cells == "points" and conn is None and m == n
         where = "node"

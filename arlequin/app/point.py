@@ -1,0 +1,643 @@
+"""A material workbench: one material point driven along a strain or stress path (``arlequin point``).
+
+The point is integrated by the material's own stress kernel (``Material.stress``, the one the
+FE and SPH zones call), once per time step, so what it shows is what a zone computes. The path
+is a CSV table: a column ``time`` (s) and, for each of the six components 11 22 33 12 23 13,
+either ``E<ij>`` (Green-Lagrange strain prescribed) or ``S<ij>`` (second Piola-Kirchhoff
+stress prescribed, Pa), linear in time between rows; a component in neither column has zero
+strain. Tensor components throughout (E12 is half the engineering shear).
+
+Kinematics: F = U = sqrt(I + 2E), the symmetric stretch (no rotation; the laws are objective),
+and S = F^-1 P. At every step the unprescribed strains are solved for so that the prescribed
+stresses hold: Newton's method with a forward-difference tangent, each evaluation on a scratch
+copy of the history, so the history advances once per accepted step (with the state of the
+converged evaluation; the kernel is deterministic, so this is the state a second call would
+give). ``S22 = S33 = 0`` with ``E11`` given is uniaxial stress.
+
+Step: each row interval is cut into equal steps no longer than ``dt``. Without ``dt`` the step
+is found by halving: from h0 = min(T/100, tau/2) (T the path's duration, tau the material's time
+scale, tau_c / a for the Mazars delay; every row interval gets at least one step), the whole path
+is run at h and h/2 until the damage D at the instants of the h run changes by less than
+:data:`D_TOLERANCE` between the two; the h run is returned, with that change. So "halving the
+default step changes D by less than 1e-4" is measured, not estimated, for every path and
+material (the Mazars delay needs tau_c / 300 to tau_c / 1000 in a hold, about 1e-4 / (dD/dt) on a
+ramp: no single rule from the material alone gives both). h0 <= tau/2 because a step longer than
+tau_c / a makes the explicit delay update return D = D_nc whatever the step, and halving would
+then change nothing although the lag of D is missed. A material with no damage column has no
+step error at the rows (its history, if any, is not checked): T/100.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import click
+import numba
+import numpy as np
+from numba import njit
+
+from arlequin.materials.base import Material
+from arlequin.materials.mazars import sym3_eigenvalues
+
+#: Components in column order; (i, j) of each in the 3x3 tensor.
+COMPONENTS = ("11", "22", "33", "12", "23", "13")
+_INDEX = ((0, 0), (1, 1), (2, 2), (0, 1), (1, 2), (0, 2))
+#: Largest change of D allowed when the default step is halved.
+D_TOLERANCE = 1.0e-4
+#: Most steps a run may take when the default step is searched for.
+MAX_STEPS = 2_000_000
+#: Newton: stress tolerance |S - S_target| <= E_young (RTOL_STRESS max|E_ij| + ATOL_STRAIN)
+#: + RTOL_STRESS |S_target|: a strain error of about 1e-12 of the strain, and never below 1e-14
+#: (F = sqrt(I + 2E) and back to E = (F^T F - I)/2 in the kernel loses ~1e-16 absolute).
+RTOL_STRESS, ATOL_STRAIN, MAX_ITERATIONS = 1.0e-12, 1.0e-14, 30
+#: Forward-difference strain increment, relative to max(|E|, 1e-4).
+FD_STEP = 1.0e-7
+EXIT_INPUT, EXIT_NO_SOLUTION = 2, 3
+
+
+class PointError(Exception):
+    """A bad path, material or option (``exit_code`` 2), or a path the material cannot follow
+    (no strain gives the prescribed stress, no step meets the tolerance: ``exit_code`` 3)."""
+
+    def __init__(self, message: str, exit_code: int = EXIT_INPUT):
+        super().__init__(message)
+        self.exit_code = exit_code
+
+
+@dataclass(frozen=True)
+class LoadPath:
+    """A validated path.
+
+    Attributes
+    ----------
+    time : (n,) float64
+        Row times (s), strictly increasing, n >= 2.
+    values : (n, 6) float64
+        Per row and component (order :data:`COMPONENTS`): the prescribed strain (-) or stress
+        (Pa); 0 for a component not in the table (zero strain).
+    stress_controlled : (6,) bool
+        True where the component's stress is prescribed (``S<ij>``), False for strain.
+    source : str
+        Where the path was read from, for messages.
+    """
+
+    time: np.ndarray
+    values: np.ndarray
+    stress_controlled: np.ndarray
+    source: str = "path"
+
+
+@dataclass(frozen=True)
+class PointResult:
+    """The integrated path, one row per step plus the initial row.
+
+    Attributes
+    ----------
+    time : (m,) float64
+        s.
+    strain, stress : (m, 6) float64
+        Green-Lagrange strain (-) and PK2 stress (Pa), components in :data:`COMPONENTS` order.
+    state : (m, n_state) float64
+        The material's history after each step, columns ``state_names``.
+    state_names : tuple of str
+    dt : float
+        The largest step used (s).
+    steps_per_interval : (n - 1,) int64
+        Equal steps in each row interval of the path.
+    halving_change : float or None
+        max |D(h) - D(h/2)| measured when the default step was searched for (the run at
+        2 x ``steps_per_interval``), else None.
+    """
+
+    time: np.ndarray
+    strain: np.ndarray
+    stress: np.ndarray
+    state: np.ndarray
+    state_names: tuple[str, ...]
+    dt: float
+    steps_per_interval: np.ndarray
+    halving_change: float | None = None
+
+    @property
+    def columns(self) -> list[str]:
+        """Header of the output table."""
+        return ["time", *(f"E{c}" for c in COMPONENTS), *(f"S{c}" for c in COMPONENTS),
+                *self.state_names]  # fmt: skip
+
+    def table(self) -> np.ndarray:
+        """(m, 13 + n_state) array in :attr:`columns` order."""
+        return np.column_stack([self.time, self.strain, self.stress, self.state])
+
+    def column(self, name: str) -> np.ndarray:
+        """One column by its header name."""
+        return self.table()[:, self.columns.index(name)]
+
+
+# ----------------------------------------------------------------------------------- path input
+def parse_path(lines, source: str = "path") -> LoadPath:
+    """Validate a path table given as CSV text lines (header first; blank lines and lines
+    starting with ``#`` are skipped). Raises :class:`PointError` on any problem."""
+    rows = [r for r in csv.reader(ln for ln in lines if ln.strip() and not ln.lstrip().startswith("#"))]
+    if not rows:
+        raise PointError(f"{source}: empty, expected a header row (time, E11 or S11, ...)")
+    header = [h.strip() for h in rows[0]]
+    allowed = ["time"] + [f"{k}{c}" for c in COMPONENTS for k in "ES"]
+    unknown = [h for h in header if h not in allowed]
+    if unknown:
+        raise PointError(f"{source}: unknown column {', '.join(repr(h) for h in unknown)} "
+                         f"(columns are time and, per component, E or S followed by one of "
+                         f"{' '.join(COMPONENTS)})")  # fmt: skip
+    seen = {}
+    for h in header:
+        key = "time" if h == "time" else h[1:]
+        if key in seen:
+            what = "column time" if key == "time" else f"component {key}"
+            raise PointError(f"{source}: {what} given twice ({seen[key]} and {h})")
+        seen[key] = h
+    if "time" not in seen:
+        raise PointError(f"{source}: no time column (header: {', '.join(header)})")
+    data = []
+    for n, r in enumerate(rows[1:], start=1):
+        if len(r) != len(header):
+            raise PointError(f"{source}: data row {n} has {len(r)} values, the header {len(header)}")
+        try:
+            vals = [float(x) for x in r]
+        except ValueError:
+            raise PointError(f"{source}: data row {n}: not a number in {r}") from None
+        if not all(math.isfinite(v) for v in vals):
+            raise PointError(f"{source}: data row {n}: not finite: {r}")
+        data.append(vals)
+    if len(data) < 2:
+        raise PointError(f"{source}: {len(data)} data row(s), a path needs at least 2")
+    table = np.array(data, dtype=np.float64)
+    t = table[:, header.index("time")]
+    bad = np.flatnonzero(np.diff(t) <= 0.0)
+    if bad.size:
+        i = int(bad[0])
+        raise PointError(f"{source}: time not increasing: data row {i + 2} (t = {float(t[i + 1])!r}) "
+                         f"after data row {i + 1} (t = {float(t[i])!r})")  # fmt: skip
+    values = np.zeros((len(t), 6))
+    stress = np.zeros(6, dtype=bool)
+    for k, c in enumerate(COMPONENTS):
+        name = seen.get(c)
+        if name is not None:
+            values[:, k] = table[:, header.index(name)]
+            stress[k] = name[0] == "S"
+    for n in range(len(t)):  # C = I + 2E must be positive definite (its diagonal, if mixed)
+        lowest = (np.linalg.eigvalsh(_tensor(values[n])).min() if not stress.any()
+                  else min([values[n, k] for k in range(3) if not stress[k]], default=0.0))  # fmt: skip
+        if lowest <= -0.5:
+            raise PointError(f"{source}: data row {n + 1}: I + 2E is not positive definite (no stretch)")
+    return LoadPath(time=t, values=values, stress_controlled=stress, source=source)
+
+
+def read_path(path) -> LoadPath:
+    """Read and validate the path CSV file ``path`` (see :func:`parse_path`)."""
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise PointError(f"{path}: cannot read the path ({getattr(exc, 'strerror', None) or exc})") from None
+    return parse_path(text.splitlines(), str(path))
+
+
+def _tensor(v6) -> np.ndarray:
+    T = np.zeros((3, 3))
+    for k, (i, j) in enumerate(_INDEX):
+        T[i, j] = T[j, i] = v6[k]
+    return T
+
+
+# ------------------------------------------------------------------------------- njit driver
+@njit(cache=True)
+def stretch_of_strain(E, U):
+    """U = sqrt(I + 2E) of the strain E (6,) (order 11 22 33 12 23 13) into U (3, 3); returns
+    False where I + 2E is not positive definite.
+
+    Diagonal E: U_ii = sqrt(1 + 2 E_ii). Else Hoger & Carlson (1984, Q. Appl. Math. 42, 113):
+    with C = I + 2E and the invariants i1, i2, i3 of U, U = (-C^2 + (i1^2 - i2) C + i1 i3 I) /
+    (i1 i2 - i3), valid for repeated stretches too. Written for X = U - I in the principal
+    stretch increments x_k = l_k - 1 = 2 e_k / (1 + sqrt(1 + 2 e_k)) and their symmetric sums
+    s1, s2, s3, the O(1) terms cancel exactly and
+
+        X = (s3 (4 + s1) I + (8 + 8 s1 + 2 s1^2 - 2 s2) E - 4 E^2) / (8 + 8 s1 + 2 s1^2 + 2 s2 + s1 s2 - s3)
+
+    so X is accurate to a few ulps of |E| and U = I + X to the rounding of its entries.
+    """
+    for i in range(3):
+        for j in range(3):
+            U[i, j] = 0.0
+    if E[3] == 0.0 and E[4] == 0.0 and E[5] == 0.0:
+        for i in range(3):
+            c = 1.0 + 2.0 * E[i]
+            if not c > 0.0:
+                return False
+            U[i, i] = math.sqrt(c)
+        return True
+    e0, e1, e2 = sym3_eigenvalues(E[0], E[1], E[2], E[3], E[5], E[4])
+    c0 = 1.0 + 2.0 * e0
+    c1 = 1.0 + 2.0 * e1
+    c2 = 1.0 + 2.0 * e2
+    if not (c0 > 0.0 and c1 > 0.0 and c2 > 0.0):
+        return False
+    x0 = 2.0 * e0 / (1.0 + math.sqrt(c0))
+    x1 = 2.0 * e1 / (1.0 + math.sqrt(c1))
+    x2 = 2.0 * e2 / (1.0 + math.sqrt(c2))
+    s1 = x0 + x1 + x2
+    s2 = x0 * x1 + x1 * x2 + x2 * x0
+    s3 = x0 * x1 * x2
+    inv_den = 1.0 / (8.0 + 8.0 * s1 + 2.0 * s1 * s1 + 2.0 * s2 + s1 * s2 - s3)
+    k0 = s3 * (4.0 + s1) * inv_den
+    k1 = (8.0 + 8.0 * s1 + 2.0 * s1 * s1 - 2.0 * s2) * inv_den
+    k2 = -4.0 * inv_den
+    E00, E11, E22, E01, E12, E02 = E[0], E[1], E[2], E[3], E[4], E[5]
+    Q00 = E00 * E00 + E01 * E01 + E02 * E02  # E^2
+    Q11 = E01 * E01 + E11 * E11 + E12 * E12
+    Q22 = E02 * E02 + E12 * E12 + E22 * E22
+    Q01 = E00 * E01 + E01 * E11 + E02 * E12
+    Q02 = E00 * E02 + E01 * E12 + E02 * E22
+    Q12 = E01 * E02 + E11 * E12 + E12 * E22
+    U[0, 0] = 1.0 + (k0 + k1 * E00 + k2 * Q00)
+    U[1, 1] = 1.0 + (k0 + k1 * E11 + k2 * Q11)
+    U[2, 2] = 1.0 + (k0 + k1 * E22 + k2 * Q22)
+    U[0, 1] = U[1, 0] = k1 * E01 + k2 * Q01
+    U[0, 2] = U[2, 0] = k1 * E02 + k2 * Q02
+    U[1, 2] = U[2, 1] = k1 * E12 + k2 * Q12
+    return True
+
+
+@njit(cache=True)
+def pk2_of(U, P, S):
+    """S (6,) = symmetric part of U^-1 P (PK2 from PK1 with F = U), order 11 22 33 12 23 13."""
+    m00 = U[1, 1] * U[2, 2] - U[1, 2] * U[2, 1]
+    m01 = U[0, 2] * U[2, 1] - U[0, 1] * U[2, 2]
+    m02 = U[0, 1] * U[1, 2] - U[0, 2] * U[1, 1]
+    m10 = U[1, 2] * U[2, 0] - U[1, 0] * U[2, 2]
+    m11 = U[0, 0] * U[2, 2] - U[0, 2] * U[2, 0]
+    m12 = U[0, 2] * U[1, 0] - U[0, 0] * U[1, 2]
+    m20 = U[1, 0] * U[2, 1] - U[1, 1] * U[2, 0]
+    m21 = U[0, 1] * U[2, 0] - U[0, 0] * U[2, 1]
+    m22 = U[0, 0] * U[1, 1] - U[0, 1] * U[1, 0]
+    inv_det = 1.0 / (U[0, 0] * m00 + U[0, 1] * m10 + U[0, 2] * m20)
+    # rows of U^-1 P (adjugate / det)
+    A00 = (m00 * P[0, 0] + m01 * P[1, 0] + m02 * P[2, 0]) * inv_det
+    A01 = (m00 * P[0, 1] + m01 * P[1, 1] + m02 * P[2, 1]) * inv_det
+    A02 = (m00 * P[0, 2] + m01 * P[1, 2] + m02 * P[2, 2]) * inv_det
+    A10 = (m10 * P[0, 0] + m11 * P[1, 0] + m12 * P[2, 0]) * inv_det
+    A11 = (m10 * P[0, 1] + m11 * P[1, 1] + m12 * P[2, 1]) * inv_det
+    A12 = (m10 * P[0, 2] + m11 * P[1, 2] + m12 * P[2, 2]) * inv_det
+    A20 = (m20 * P[0, 0] + m21 * P[1, 0] + m22 * P[2, 0]) * inv_det
+    A21 = (m20 * P[0, 1] + m21 * P[1, 1] + m22 * P[2, 1]) * inv_det
+    A22 = (m20 * P[0, 2] + m21 * P[1, 2] + m22 * P[2, 2]) * inv_det
+    S[0] = A00
+    S[1] = A11
+    S[2] = A22
+    S[3] = 0.5 * (A01 + A10)
+    S[4] = 0.5 * (A12 + A21)
+    S[5] = 0.5 * (A02 + A20)
+
+
+@njit(cache=True)
+def _solve_in_place(J, r, m):
+    """J x = r for the leading m x m block (Gaussian elimination, partial pivoting); x in r.
+    Returns False on a zero pivot."""
+    for k in range(m):
+        p = k
+        for i in range(k + 1, m):
+            if abs(J[i, k]) > abs(J[p, k]):
+                p = i
+        if not abs(J[p, k]) > 0.0:
+            return False
+        if p != k:
+            for j in range(m):
+                J[k, j], J[p, j] = J[p, j], J[k, j]
+            r[k], r[p] = r[p], r[k]
+        for i in range(k + 1, m):
+            f = J[i, k] / J[k, k]
+            for j in range(k, m):
+                J[i, j] -= f * J[k, j]
+            r[i] -= f * r[k]
+    for k in range(m - 1, -1, -1):
+        s = r[k]
+        for j in range(k + 1, m):
+            s -= J[k, j] * r[j]
+        r[k] = s / J[k, k]
+    return True
+
+
+@njit(cache=True)
+def _advance(stress, params, state, dt, target, ctrl, unknown, young, E, S, work, F_w, P_w, psi_w, st_w):
+    """One step of the point: strains E (6,) in/out (guess in, solution out), PK2 S (6,) out,
+    history ``state`` (1, s) advanced once, with the state of the converged evaluation.
+
+    Each Newton iteration is one kernel call on m + 1 points (m = unknown strains): the current
+    strains and each with one unknown raised by h (the forward-difference tangent), every point
+    on a copy of ``state``. ``work`` (8, 6) is scratch. Returns 0, 1 (no convergence in
+    MAX_ITERATIONS) or 2 (I + 2E not positive definite at the prescribed strains)."""
+    m = unknown.shape[0]
+    n_state = state.shape[1]
+    J = work[:6, :]
+    r = work[6, :]
+    Sb = work[7, :]
+    for k in range(6):
+        if not ctrl[k]:
+            E[k] = target[k]
+    for it in range(MAX_ITERATIONS):
+        e_max = 0.0
+        for k in range(6):
+            e_max = max(e_max, abs(E[k]))
+        h = FD_STEP * max(e_max, 1.0e-4)
+        for p in range(m + 1):
+            if p > 0:
+                E[unknown[p - 1]] += h
+            ok = stretch_of_strain(E, F_w[p])
+            if p > 0:
+                E[unknown[p - 1]] -= h
+            if not ok:
+                return 2 if it == 0 and p == 0 else 1
+            for c in range(n_state):
+                st_w[p, c] = state[0, c]
+        stress(F_w, params, st_w, dt, P_w, psi_w)
+        pk2_of(F_w[0], P_w[0], S)
+        converged = True
+        for a in range(m):
+            ka = unknown[a]
+            r[a] = S[ka] - target[ka]
+            if not abs(r[a]) <= young * (RTOL_STRESS * e_max + ATOL_STRAIN) + RTOL_STRESS * abs(target[ka]):
+                converged = False
+        if converged:
+            for c in range(n_state):
+                state[0, c] = st_w[0, c]
+            return 0
+        for b in range(m):
+            pk2_of(F_w[b + 1], P_w[b + 1], Sb)
+            for a in range(m):
+                J[a, b] = (Sb[unknown[a]] - S[unknown[a]]) / h
+        for a in range(m):
+            r[a] = -r[a]
+        if not _solve_in_place(J, r, m):
+            return 1
+        for a in range(m):
+            E[unknown[a]] += r[a]
+    return 1
+
+
+@njit(cache=True)
+def _drive(stress, params, t_nodes, values, ctrl, unknown, n_sub, young,
+           out_t, out_E, out_S, out_state):  # fmt: skip
+    """Integrate the whole path into the preallocated out_* rows: row 0 is the first path row
+    evaluated with dt = 0 from the virgin state (a point loaded at once to it; with a zero first
+    row, the undamaged state), then one row per step. Returns (status, row): 0 and the last
+    row, or the status of :func:`_advance` at the row it failed (out_t[row] is its time)."""
+    m = unknown.shape[0]
+    n_state = out_state.shape[1]
+    state = np.zeros((1, n_state))
+    F_w = np.zeros((m + 1, 3, 3))
+    P_w = np.zeros((m + 1, 3, 3))
+    psi_w = np.zeros(m + 1)
+    st_w = np.zeros((m + 1, n_state))
+    work = np.zeros((8, 6))
+    E = np.zeros(6)
+    E_last = np.zeros(6)
+    S = np.zeros(6)
+    target = np.zeros(6)
+    for k in range(6):
+        target[k] = values[0, k]
+    out_t[0] = t_nodes[0]
+    status = _advance(stress, params, state, 0.0, target, ctrl, unknown, young, E, S, work,
+                      F_w, P_w, psi_w, st_w)  # fmt: skip
+    if status:
+        return status, 0
+    for k in range(6):
+        out_E[0, k] = E[k]
+        out_S[0, k] = S[k]
+    for c in range(n_state):
+        out_state[0, c] = state[0, c]
+    row = 0
+    t_old = t_nodes[0]
+    dt_old = 0.0
+    for seg in range(n_sub.shape[0]):
+        n = n_sub[seg]
+        ta = t_nodes[seg]
+        tb = t_nodes[seg + 1]
+        for j in range(1, n + 1):
+            frac = j / n
+            t = tb if j == n else ta + frac * (tb - ta)
+            for k in range(6):
+                va = values[seg, k]
+                vb = values[seg + 1, k]
+                target[k] = vb if j == n else va + frac * (vb - va)
+            dt = t - t_old
+            # guess: the unknown strains extrapolated linearly from the last two rows, within a
+            # row interval only (the rates change at the rows); if that guess has no stretch,
+            # Newton starts again from the last strains
+            row += 1
+            out_t[row] = t
+            status = 2
+            if j > 1:
+                for a in range(m):
+                    ka = unknown[a]
+                    E_last[a] = E[ka]
+                    E[ka] += (E[ka] - out_E[row - 2, ka]) * (dt / dt_old)
+                status = _advance(stress, params, state, dt, target, ctrl, unknown, young, E, S, work,
+                                  F_w, P_w, psi_w, st_w)  # fmt: skip
+                if status:
+                    for a in range(m):
+                        E[unknown[a]] = E_last[a]
+            if status:
+                status = _advance(stress, params, state, dt, target, ctrl, unknown, young, E, S, work,
+                                  F_w, P_w, psi_w, st_w)  # fmt: skip
+            if status:
+                return status, row
+            for k in range(6):
+                out_E[row, k] = E[k]
+                out_S[row, k] = S[k]
+            for c in range(n_state):
+                out_state[row, c] = state[0, c]
+            t_old = t
+            dt_old = dt
+    return 0, row
+
+
+# -------------------------------------------------------------------------------- the runs
+def _subdivisions(path: LoadPath, dt: float) -> np.ndarray:
+    """Equal steps per row interval, each <= dt (at least one)."""
+    n = np.ceil(np.diff(path.time) / dt * (1.0 - 1e-12))
+    return np.maximum(n, 1).astype(np.int64)
+
+
+def integrate(material: Material, path: LoadPath, n_sub: np.ndarray) -> PointResult:
+    """One run with ``n_sub[i]`` equal steps in row interval i (the driver of :func:`run_point`).
+
+    Raises PointError (exit code 3) where the path cannot be followed, naming the time."""
+    n_sub = np.asarray(n_sub, dtype=np.int64)
+    if n_sub.shape != (len(path.time) - 1,) or n_sub.min() < 1:
+        raise ValueError("n_sub: one count >= 1 per row interval")
+    rows = int(n_sub.sum()) + 1
+    out_t = np.zeros(rows)
+    out_E = np.zeros((rows, 6))
+    out_S = np.zeros((rows, 6))
+    out_state = np.zeros((rows, material.n_state))
+    unknown = np.flatnonzero(path.stress_controlled).astype(np.int64)
+    # one thread: each kernel call has m + 1 <= 7 points, and a parallel region that small only
+    # waits on its threads (the kernels' results do not depend on the thread count)
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        status, row = _drive(material.stress, np.ascontiguousarray(material.params, dtype=np.float64),
+                             path.time, path.values, path.stress_controlled.copy(), unknown, n_sub,
+                             material.young, out_t, out_E, out_S, out_state)  # fmt: skip
+    finally:
+        numba.set_num_threads(threads)
+    dt = float(np.max(np.diff(path.time) / n_sub))
+    if status:
+        why = ("no strain gives the prescribed stress (Newton did not converge; past a peak under "
+               "stress control?)" if status == 1 else "I + 2E is not positive definite (no stretch)")
+        raise PointError(f"{path.source}: at t = {out_t[row]:.6g} s (step dt = {dt:.3g} s): {why}",
+                         EXIT_NO_SOLUTION)  # fmt: skip
+    names = material.state_names or tuple(f"state{k}" for k in range(material.n_state))
+    return PointResult(out_t, out_E, out_S, out_state, names, dt, n_sub)
+
+
+def _attempt(material: Material, path: LoadPath, n_sub: np.ndarray) -> tuple[PointResult | None, str]:
+    try:
+        return integrate(material, path, n_sub), ""
+    except PointError as err:
+        return None, str(err)
+
+
+def time_scale(material: Material) -> float | None:
+    """The material's own time scale (s), if it has one: tau_c / a of the Mazars delay (the
+    relaxation time of D towards D_nc), else None (rate-independent)."""
+    if material.model == "mazars":
+        from arlequin.materials.mazars import PARAM_NAMES
+
+        tau_c = float(material.params[PARAM_NAMES.index("tau_c")])
+        if tau_c > 0.0:
+            return tau_c / float(material.params[PARAM_NAMES.index("a")])
+    return None
+
+
+def run_point(material: Material, path: LoadPath, dt: float | None = None,
+              log=None) -> PointResult:  # fmt: skip
+    """Integrate ``material`` at one point along ``path`` (module docstring).
+
+    Parameters
+    ----------
+    material : Material
+        From :func:`arlequin.materials.build_material`; its ``stress`` kernel does the update.
+    path : LoadPath
+        From :func:`read_path` / :func:`parse_path`.
+    dt : float, optional
+        Largest step (s). Default: found by halving until D changes by < :data:`D_TOLERANCE`.
+    log : callable, optional
+        Receives one line per trial step of the search.
+
+    Raises
+    ------
+    PointError
+        ``dt`` not > 0 (exit code 2); no strain satisfies the prescribed stresses (at every trial
+        step of the search), or the default step would need more than :data:`MAX_STEPS` steps
+        (exit code 3).
+    """
+    if dt is not None:
+        if not (dt > 0.0 and math.isfinite(dt)):
+            raise PointError(f"--dt must be > 0, got {dt!r}")
+        return integrate(material, path, _subdivisions(path, dt))
+    span = float(path.time[-1] - path.time[0])
+    h0 = span / 100.0
+    tau = time_scale(material)
+    if tau is not None:  # the halving test reads the step error only where the step resolves tau
+        h0 = min(h0, 0.5 * tau)
+    n = _subdivisions(path, h0)
+    if material.damage_index < 0:
+        return integrate(material, path, n)
+    col = material.damage_index
+    coarse, _ = _attempt(material, path, n)
+    while 2 * int(n.sum()) <= MAX_STEPS:
+        fine, why = _attempt(material, path, 2 * n)
+        if coarse is not None and fine is not None:
+            change = float(np.abs(coarse.state[:, col] - fine.state[::2, col]).max())
+            if log is not None:
+                log(f"dt {coarse.dt:.4g} s: halving changes D by {change:.3g}")
+            if change < D_TOLERANCE:
+                return dataclasses.replace(coarse, halving_change=change)
+        elif coarse is None and fine is None:
+            raise PointError(why, EXIT_NO_SOLUTION)
+        n = 2 * n
+        coarse = fine
+    raise PointError(f"{path.source}: halving the step still changes D by {D_TOLERANCE:g} or more at "
+                     f"{int(n.sum())} steps (dt = {span / n.sum():.3g} s); give --dt",
+                     EXIT_NO_SOLUTION)  # fmt: skip
+
+
+def write_result(result: PointResult, out) -> Path:
+    """Write the result table to the CSV file ``out`` (parent folders created; 12 significant
+    digits); PointError (exit 2) if it cannot be written."""
+    out = Path(out)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        np.savetxt(out, result.table(), delimiter=",", header=",".join(result.columns), comments="",
+                   fmt="%.12g")  # fmt: skip
+    except OSError as exc:
+        raise PointError(f"{out}: cannot write the result ({exc.strerror or exc})") from None
+    return out
+
+
+def material_of_deck(deck_path, name: str) -> Material:
+    """Build material ``name`` of the deck file ``deck_path``; PointError (exit 2) if the deck is
+    not valid, has no such material or the material has no stress law."""
+    from arlequin.deck import DeckError, load_deck
+    from arlequin.materials import build_material
+
+    try:
+        deck = load_deck(deck_path)
+    except DeckError as err:
+        raise PointError(f"{deck_path}: the deck is not valid\n{err}") from None
+    if name not in deck.materials:
+        raise PointError(f"{deck_path}: no material {name!r} (materials: {', '.join(deck.materials) or 'none'})")
+    try:
+        return build_material(deck.materials[name])
+    except ValueError as err:
+        raise PointError(f"{deck_path}: material {name!r}: {err}") from None
+
+
+def point(deck_path, name: str, path_csv, out=None, dt: float | None = None, log=None) -> tuple[PointResult, Path]:
+    """``arlequin point`` as a function: the result and the file written (default
+    ``results/<deck stem>/point_<name>_<path stem>.csv``). Raises :class:`PointError`."""
+    material = material_of_deck(deck_path, name)
+    path = read_path(path_csv)
+    result = run_point(material, path, dt, log=log)
+    if out is None:
+        out = Path("results") / Path(deck_path).stem / f"point_{name}_{Path(path_csv).stem}.csv"
+    return result, write_result(result, out)
+
+
+@click.command("point")
+@click.argument("deck", type=click.Path(exists=True, dir_okay=False))
+@click.option("--material", "name", required=True, metavar="NAME", help="The deck's material to drive.")
+@click.option("--path", "path_csv", required=True, type=click.Path(exists=True, dir_okay=False),
+              help="CSV: time and, per component 11 22 33 12 23 13, E<ij> (strain) or S<ij> (PK2 stress, Pa).")
+@click.option("-o", "--output", "out", type=click.Path(dir_okay=False),
+              help="Result CSV (default results/<deck name>/point_<NAME>_<path name>.csv).")
+@click.option("--dt", type=float, default=None,
+              help="Largest step (s). Default: halved until halving changes D by < 1e-4.")
+def point_cmd(deck, name, path_csv, out, dt):
+    """Drive material NAME of DECK at one point along a strain / stress path.
+
+    The same stress kernel as the zones; F = sqrt(I + 2E), no rotation. Writes time, E11..E13,
+    S11..S13 (PK2, Pa) and the material's history variables per step.
+    """
+    try:
+        result, written = point(deck, name, path_csv, out, dt)
+    except PointError as err:
+        click.echo(f"error: {err}", err=True)
+        sys.exit(err.exit_code)
+    steps = len(result.time) - 1
+    check = (f"; halving it changes D by {result.halving_change:.2g}"
+             if result.halving_change is not None else "")  # fmt: skip
+    click.echo(f"{name}: {steps} steps of dt <= {result.dt:.4g} s{check} -> {written}")

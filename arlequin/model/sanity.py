@@ -1,0 +1,62 @@
+"""Stage "sanity" of the builder: warnings about a model that builds but is likely not what the
+user meant, above all a length scale slip (a mesh file in millimetres read as metres).
+
+Two signs, each a warning in ``Model.warnings`` (printed by ``arlequin validate`` and ``arlequin
+run`` on stderr, recorded in ``summary.json``), never an error:
+
+* the parts' sizes (the largest side of each part's bounding box; a rigid body's length or
+  diameter) differ by more than :data:`SIZE_RATIO`;
+* the run has fewer than :data:`FEW_STEPS` steps (a mesh 1000 x too large has a stable step
+  1000 x too long).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: parts whose sizes differ by more than this factor get a warning
+SIZE_RATIO = 100.0
+#: a run of fewer steps than this gets a warning
+FEW_STEPS = 10
+
+
+def part_sizes(deck, geoms: dict, zones: list) -> dict[str, float]:
+    """The size (m) of each part: the largest side of its points' bounding box (for SPH, one
+    spacing wider: the particles' volumes), or a rigid body's largest dimension."""
+    out = {}
+    for z in zones:
+        g = geoms.get(z.name)
+        if g is not None and g.X.shape[0]:
+            side = float(np.max(np.ptp(g.X, axis=0)))
+            out[z.name] = side + (g.spacing if deck.parts[z.name].kind == "sph" else 0.0)
+        elif hasattr(z.physics, "shape"):
+            out[z.name] = float(max(z.physics.shape.length, 2.0 * z.physics.shape.radius))
+    return out
+
+
+def _scales(deck) -> str:
+    """``parts.<name>.mesh.scale = <value>`` of every part read from a mesh file."""
+    keys = [f"parts.{name}.mesh.scale = {float(p.mesh.scale):g}" for name, p in deck.parts.items()
+            if getattr(p, "mesh", None) is not None and p.mesh.file is not None]
+    return ", ".join(keys)
+
+
+def scale_warnings(deck, geoms: dict, zones: list, dt: float, n_steps: int, warnings: list) -> None:
+    """Append to ``warnings`` the signs of a length-scale slip (see the module docstring)."""
+    scales = _scales(deck)
+    hint = (f"lengths are in metres: a mesh file in millimetres needs scale: 0.001 ({scales})" if scales
+            else "lengths are in metres (a mesh file in millimetres needs parts.<name>.mesh.scale: 0.001)")
+    sizes = part_sizes(deck, geoms, zones)
+    positive = {k: v for k, v in sizes.items() if v > 0}
+    if len(positive) > 1:
+        big = max(positive, key=positive.get)
+        small = min(positive, key=positive.get)
+        ratio = positive[big] / positive[small]
+        if ratio > SIZE_RATIO:
+            warnings.append(f"part sizes differ by {ratio:.3g} x: {big} is {positive[big]:.4g} m across, "
+                            f"{small} {positive[small]:.4g} m; {hint}")
+    if n_steps < FEW_STEPS:
+        spacing = min((g.spacing for g in geoms.values()), default=None)
+        at = f", smallest element edge or particle spacing {spacing:.4g} m" if spacing is not None else ""
+        warnings.append(f"the run has only {n_steps} step(s) of dt = {dt:.4g} s to time.end = "
+                        f"{float(deck.time.end):.4g} s{at}; check time.end and the length scale: {hint}")

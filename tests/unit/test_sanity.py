@@ -1,0 +1,53 @@
+"""The builder's warnings about a length-scale slip (arlequin/model/sanity.py)."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace as NS
+
+import numpy as np
+import pytest
+
+from arlequin.model.sanity import FEW_STEPS, SIZE_RATIO, part_sizes, scale_warnings
+
+
+def _scene(size_b: float, mesh_file: bool = True):
+    """Part a: an FE box 36 x 5 x 5 mm from a mesh file (scale 1); part b: an SPH cube of side
+    size_b (points span size_b - spacing); c: a rigid ogive 20 mm long, 10 mm across."""
+    box = np.array([[0, 0, 0], [0.036, 0.005, 0.005]])
+    s = size_b / 10
+    cube = np.array([[0, 0, 0], [size_b - s] * 3])
+    deck = NS(parts={"a": NS(kind="fe", mesh=NS(file="a.vtu" if mesh_file else None, scale=1.0)),
+                     "b": NS(kind="sph"), "c": NS(kind="rigid")},
+              time=NS(end=22e-6))
+    geoms = {"a": NS(X=box, spacing=1e-3), "b": NS(X=cube, spacing=s)}
+    zones = [NS(name="a", physics=None), NS(name="b", physics=None),
+             NS(name="c", physics=NS(shape=NS(length=0.020, radius=0.005)))]
+    return deck, geoms, zones
+
+
+def test_part_size_is_the_largest_side_and_a_rigid_body_its_largest_dimension():
+    deck, geoms, zones = _scene(0.010)
+    assert part_sizes(deck, geoms, zones) == pytest.approx({"a": 0.036, "b": 0.010, "c": 0.020}, rel=1e-12)
+
+
+@pytest.mark.parametrize("factor,warned", [(0.99, False), (1.01, True)])
+def test_sizes_differing_by_more_than_the_ratio_warn_naming_the_mesh_scale(factor, warned):
+    deck, geoms, zones = _scene(0.020 * factor * SIZE_RATIO)  # b against the smallest, the body c
+    warnings = []
+    scale_warnings(deck, geoms, zones, 1e-7, 220, warnings)
+    assert len(warnings) == int(warned)
+    if warned:
+        assert warnings[0].startswith(f"part sizes differ by {1.01 * SIZE_RATIO:.3g} x: b is 2.02 m across, c 0.02 m")
+        assert "scale: 0.001 (parts.a.mesh.scale = 1)" in warnings[0]
+
+
+@pytest.mark.parametrize("steps", [1, FEW_STEPS - 1, FEW_STEPS])
+def test_a_run_of_fewer_than_ten_steps_warns(steps):
+    deck, geoms, zones = _scene(0.010, mesh_file=False)
+    warnings = []
+    scale_warnings(deck, geoms, zones, 2.2e-5 / steps, steps, warnings)
+    assert len(warnings) == int(steps < FEW_STEPS)
+    if warnings:
+        assert f"only {steps} step(s)" in warnings[0] and "time.end = 2.2e-05 s" in warnings[0]
+        assert "smallest element edge or particle spacing 0.001 m" in warnings[0]
+        assert "parts.<name>.mesh.scale: 0.001" in warnings[0]  # no mesh file: the general hint
