@@ -5,7 +5,9 @@ FE and SPH zones call), once per time step, so what it shows is what a zone comp
 is a CSV table: a column ``time`` (s) and, for each of the six components 11 22 33 12 23 13,
 either ``E<ij>`` (Green-Lagrange strain prescribed) or ``S<ij>`` (second Piola-Kirchhoff
 stress prescribed, Pa), linear in time between rows; a component in neither column has zero
-strain. Tensor components throughout (E12 is half the engineering shear).
+strain. Tensor components throughout (E12 is half the engineering shear). Reading and checking
+the table, and :class:`PointError`, are in :mod:`arlequin.app.point_path`, the stretch and PK2
+kernels in :mod:`arlequin.app.point_kinematics` (both re-exported here).
 
 Kinematics: F = U = sqrt(I + 2E), the symmetric stretch (no rotation; the laws are objective),
 and S = F^-1 P. At every step the unprescribed strains are solved for so that the prescribed
@@ -29,7 +31,6 @@ step error at the rows (its history, if any, is not checked): T/100.
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import math
 import sys
@@ -41,12 +42,24 @@ import numba
 import numpy as np
 from numba import njit
 
+from arlequin.app.point_kinematics import pk2_of, stretch_of_strain
+from arlequin.app.point_path import (
+    COMPONENTS,
+    EXIT_INPUT,
+    EXIT_NO_SOLUTION,
+    LoadPath,
+    PointError,
+    parse_path,
+    read_path,
+)
 from arlequin.materials.base import Material
-from arlequin.materials.mazars import sym3_eigenvalues
 
-#: Components in column order; (i, j) of each in the 3x3 tensor.
-COMPONENTS = ("11", "22", "33", "12", "23", "13")
-_INDEX = ((0, 0), (1, 1), (2, 2), (0, 1), (1, 2), (0, 2))
+#: names of :mod:`arlequin.app.point_path` and :mod:`~arlequin.app.point_kinematics` re-exported here (tests and benchmarks use them)
+__all__ = ["COMPONENTS", "EXIT_INPUT", "EXIT_NO_SOLUTION", "LoadPath", "PointError", "parse_path",
+           "read_path", "D_TOLERANCE", "MAX_STEPS", "PointResult", "stretch_of_strain", "pk2_of",
+           "integrate", "time_scale", "run_point", "write_result", "material_of_deck", "point",
+           "point_cmd"]
+
 #: Largest change of D allowed when the default step is halved.
 D_TOLERANCE = 1.0e-4
 #: Most steps a run may take when the default step is searched for.
@@ -57,39 +70,6 @@ MAX_STEPS = 2_000_000
 RTOL_STRESS, ATOL_STRAIN, MAX_ITERATIONS = 1.0e-12, 1.0e-14, 30
 #: Forward-difference strain increment, relative to max(|E|, 1e-4).
 FD_STEP = 1.0e-7
-EXIT_INPUT, EXIT_NO_SOLUTION = 2, 3
-
-
-class PointError(Exception):
-    """A bad path, material or option (``exit_code`` 2), or a path the material cannot follow
-    (no strain gives the prescribed stress, no step meets the tolerance: ``exit_code`` 3)."""
-
-    def __init__(self, message: str, exit_code: int = EXIT_INPUT):
-        super().__init__(message)
-        self.exit_code = exit_code
-
-
-@dataclass(frozen=True)
-class LoadPath:
-    """A validated path.
-
-    Attributes
-    ----------
-    time : (n,) float64
-        Row times (s), strictly increasing, n >= 2.
-    values : (n, 6) float64
-        Per row and component (order :data:`COMPONENTS`): the prescribed strain (-) or stress
-        (Pa); 0 for a component not in the table (zero strain).
-    stress_controlled : (6,) bool
-        True where the component's stress is prescribed (``S<ij>``), False for strain.
-    source : str
-        Where the path was read from, for messages.
-    """
-
-    time: np.ndarray
-    values: np.ndarray
-    stress_controlled: np.ndarray
-    source: str = "path"
 
 
 @dataclass(frozen=True)
@@ -138,169 +118,7 @@ class PointResult:
         return self.table()[:, self.columns.index(name)]
 
 
-# ----------------------------------------------------------------------------------- path input
-def parse_path(lines, source: str = "path") -> LoadPath:
-    """Validate a path table given as CSV text lines (header first; blank lines and lines
-    starting with ``#`` are skipped). Raises :class:`PointError` on any problem."""
-    rows = [r for r in csv.reader(ln for ln in lines if ln.strip() and not ln.lstrip().startswith("#"))]
-    if not rows:
-        raise PointError(f"{source}: empty, expected a header row (time, E11 or S11, ...)")
-    header = [h.strip() for h in rows[0]]
-    allowed = ["time"] + [f"{k}{c}" for c in COMPONENTS for k in "ES"]
-    unknown = [h for h in header if h not in allowed]
-    if unknown:
-        raise PointError(f"{source}: unknown column {', '.join(repr(h) for h in unknown)} "
-                         f"(columns are time and, per component, E or S followed by one of "
-                         f"{' '.join(COMPONENTS)})")  # fmt: skip
-    seen = {}
-    for h in header:
-        key = "time" if h == "time" else h[1:]
-        if key in seen:
-            what = "column time" if key == "time" else f"component {key}"
-            raise PointError(f"{source}: {what} given twice ({seen[key]} and {h})")
-        seen[key] = h
-    if "time" not in seen:
-        raise PointError(f"{source}: no time column (header: {', '.join(header)})")
-    data = []
-    for n, r in enumerate(rows[1:], start=1):
-        if len(r) != len(header):
-            raise PointError(f"{source}: data row {n} has {len(r)} values, the header {len(header)}")
-        try:
-            vals = [float(x) for x in r]
-        except ValueError:
-            raise PointError(f"{source}: data row {n}: not a number in {r}") from None
-        if not all(math.isfinite(v) for v in vals):
-            raise PointError(f"{source}: data row {n}: not finite: {r}")
-        data.append(vals)
-    if len(data) < 2:
-        raise PointError(f"{source}: {len(data)} data row(s), a path needs at least 2")
-    table = np.array(data, dtype=np.float64)
-    t = table[:, header.index("time")]
-    bad = np.flatnonzero(np.diff(t) <= 0.0)
-    if bad.size:
-        i = int(bad[0])
-        raise PointError(f"{source}: time not increasing: data row {i + 2} (t = {float(t[i + 1])!r}) "
-                         f"after data row {i + 1} (t = {float(t[i])!r})")  # fmt: skip
-    values = np.zeros((len(t), 6))
-    stress = np.zeros(6, dtype=bool)
-    for k, c in enumerate(COMPONENTS):
-        name = seen.get(c)
-        if name is not None:
-            values[:, k] = table[:, header.index(name)]
-            stress[k] = name[0] == "S"
-    for n in range(len(t)):  # C = I + 2E must be positive definite (its diagonal, if mixed)
-        lowest = (np.linalg.eigvalsh(_tensor(values[n])).min() if not stress.any()
-                  else min([values[n, k] for k in range(3) if not stress[k]], default=0.0))  # fmt: skip
-        if lowest <= -0.5:
-            raise PointError(f"{source}: data row {n + 1}: I + 2E is not positive definite (no stretch)")
-    return LoadPath(time=t, values=values, stress_controlled=stress, source=source)
-
-
-def read_path(path) -> LoadPath:
-    """Read and validate the path CSV file ``path`` (see :func:`parse_path`)."""
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise PointError(f"{path}: cannot read the path ({getattr(exc, 'strerror', None) or exc})") from None
-    return parse_path(text.splitlines(), str(path))
-
-
-def _tensor(v6) -> np.ndarray:
-    T = np.zeros((3, 3))
-    for k, (i, j) in enumerate(_INDEX):
-        T[i, j] = T[j, i] = v6[k]
-    return T
-
-
 # ------------------------------------------------------------------------------- njit driver
-@njit(cache=True)
-def stretch_of_strain(E, U):
-    """U = sqrt(I + 2E) of the strain E (6,) (order 11 22 33 12 23 13) into U (3, 3); returns
-    False where I + 2E is not positive definite.
-
-    Diagonal E: U_ii = sqrt(1 + 2 E_ii). Else Hoger & Carlson (1984, Q. Appl. Math. 42, 113):
-    with C = I + 2E and the invariants i1, i2, i3 of U, U = (-C^2 + (i1^2 - i2) C + i1 i3 I) /
-    (i1 i2 - i3), valid for repeated stretches too. Written for X = U - I in the principal
-    stretch increments x_k = l_k - 1 = 2 e_k / (1 + sqrt(1 + 2 e_k)) and their symmetric sums
-    s1, s2, s3, the O(1) terms cancel exactly and
-
-        X = (s3 (4 + s1) I + (8 + 8 s1 + 2 s1^2 - 2 s2) E - 4 E^2) / (8 + 8 s1 + 2 s1^2 + 2 s2 + s1 s2 - s3)
-
-    so X is accurate to a few ulps of |E| and U = I + X to the rounding of its entries.
-    """
-    for i in range(3):
-        for j in range(3):
-            U[i, j] = 0.0
-    if E[3] == 0.0 and E[4] == 0.0 and E[5] == 0.0:
-        for i in range(3):
-            c = 1.0 + 2.0 * E[i]
-            if not c > 0.0:
-                return False
-            U[i, i] = math.sqrt(c)
-        return True
-    e0, e1, e2 = sym3_eigenvalues(E[0], E[1], E[2], E[3], E[5], E[4])
-    c0 = 1.0 + 2.0 * e0
-    c1 = 1.0 + 2.0 * e1
-    c2 = 1.0 + 2.0 * e2
-    if not (c0 > 0.0 and c1 > 0.0 and c2 > 0.0):
-        return False
-    x0 = 2.0 * e0 / (1.0 + math.sqrt(c0))
-    x1 = 2.0 * e1 / (1.0 + math.sqrt(c1))
-    x2 = 2.0 * e2 / (1.0 + math.sqrt(c2))
-    s1 = x0 + x1 + x2
-    s2 = x0 * x1 + x1 * x2 + x2 * x0
-    s3 = x0 * x1 * x2
-    inv_den = 1.0 / (8.0 + 8.0 * s1 + 2.0 * s1 * s1 + 2.0 * s2 + s1 * s2 - s3)
-    k0 = s3 * (4.0 + s1) * inv_den
-    k1 = (8.0 + 8.0 * s1 + 2.0 * s1 * s1 - 2.0 * s2) * inv_den
-    k2 = -4.0 * inv_den
-    E00, E11, E22, E01, E12, E02 = E[0], E[1], E[2], E[3], E[4], E[5]
-    Q00 = E00 * E00 + E01 * E01 + E02 * E02  # E^2
-    Q11 = E01 * E01 + E11 * E11 + E12 * E12
-    Q22 = E02 * E02 + E12 * E12 + E22 * E22
-    Q01 = E00 * E01 + E01 * E11 + E02 * E12
-    Q02 = E00 * E02 + E01 * E12 + E02 * E22
-    Q12 = E01 * E02 + E11 * E12 + E12 * E22
-    U[0, 0] = 1.0 + (k0 + k1 * E00 + k2 * Q00)
-    U[1, 1] = 1.0 + (k0 + k1 * E11 + k2 * Q11)
-    U[2, 2] = 1.0 + (k0 + k1 * E22 + k2 * Q22)
-    U[0, 1] = U[1, 0] = k1 * E01 + k2 * Q01
-    U[0, 2] = U[2, 0] = k1 * E02 + k2 * Q02
-    U[1, 2] = U[2, 1] = k1 * E12 + k2 * Q12
-    return True
-
-
-@njit(cache=True)
-def pk2_of(U, P, S):
-    """S (6,) = symmetric part of U^-1 P (PK2 from PK1 with F = U), order 11 22 33 12 23 13."""
-    m00 = U[1, 1] * U[2, 2] - U[1, 2] * U[2, 1]
-    m01 = U[0, 2] * U[2, 1] - U[0, 1] * U[2, 2]
-    m02 = U[0, 1] * U[1, 2] - U[0, 2] * U[1, 1]
-    m10 = U[1, 2] * U[2, 0] - U[1, 0] * U[2, 2]
-    m11 = U[0, 0] * U[2, 2] - U[0, 2] * U[2, 0]
-    m12 = U[0, 2] * U[1, 0] - U[0, 0] * U[1, 2]
-    m20 = U[1, 0] * U[2, 1] - U[1, 1] * U[2, 0]
-    m21 = U[0, 1] * U[2, 0] - U[0, 0] * U[2, 1]
-    m22 = U[0, 0] * U[1, 1] - U[0, 1] * U[1, 0]
-    inv_det = 1.0 / (U[0, 0] * m00 + U[0, 1] * m10 + U[0, 2] * m20)
-    # rows of U^-1 P (adjugate / det)
-    A00 = (m00 * P[0, 0] + m01 * P[1, 0] + m02 * P[2, 0]) * inv_det
-    A01 = (m00 * P[0, 1] + m01 * P[1, 1] + m02 * P[2, 1]) * inv_det
-    A02 = (m00 * P[0, 2] + m01 * P[1, 2] + m02 * P[2, 2]) * inv_det
-    A10 = (m10 * P[0, 0] + m11 * P[1, 0] + m12 * P[2, 0]) * inv_det
-    A11 = (m10 * P[0, 1] + m11 * P[1, 1] + m12 * P[2, 1]) * inv_det
-    A12 = (m10 * P[0, 2] + m11 * P[1, 2] + m12 * P[2, 2]) * inv_det
-    A20 = (m20 * P[0, 0] + m21 * P[1, 0] + m22 * P[2, 0]) * inv_det
-    A21 = (m20 * P[0, 1] + m21 * P[1, 1] + m22 * P[2, 1]) * inv_det
-    A22 = (m20 * P[0, 2] + m21 * P[1, 2] + m22 * P[2, 2]) * inv_det
-    S[0] = A00
-    S[1] = A11
-    S[2] = A22
-    S[3] = 0.5 * (A01 + A10)
-    S[4] = 0.5 * (A12 + A21)
-    S[5] = 0.5 * (A02 + A20)
-
-
 @njit(cache=True)
 def _solve_in_place(J, r, m):
     """J x = r for the leading m x m block (Gaussian elimination, partial pivoting); x in r.

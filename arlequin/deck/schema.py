@@ -5,7 +5,7 @@ Each deck section is a frozen pydantic model whose attribute names are the deck 
 (``part.spacing``, ``part.mesh.box.cells``, ``deck.time.safety``). Numeric fields accept a number
 in SI or a string with a unit of the right dimension (:mod:`arlequin.deck.units`); every value is
 SI after validation. Rules that involve several keys of one mapping are checked here; rules across
-sections (names that must exist) are checked by :mod:`arlequin.deck.load`.
+sections (names that must exist) are checked by :mod:`arlequin.deck.crosscheck`.
 
 Parts and materials are discriminated unions: ``kind`` picks the part class, ``model`` the
 material class. The material classes are not defined here: each material module of

@@ -190,15 +190,28 @@ def read_mesh(path, scale: float = 1.0) -> tuple[np.ndarray, np.ndarray, dict[st
         Non-hexahedral volume cells, no hexahedra, boundary cells off the hexahedra, or
         folded elements. The message names what was found.
     """
+    m = _read_meshio(path)
+    conn, used = _hexahedra(m, path)
+    X, conn, new_id = _compact_and_orient(m, path, conn, used, scale)
+    return X, conn, _node_sets(m, new_id)
+
+
+def _read_meshio(path):
+    """The meshio Mesh of ``path``; MeshError where meshio cannot read it."""
     import meshio  # deferred: only file import needs it
 
     try:
-        m = meshio.read(str(path))
+        return meshio.read(str(path))
     except SystemExit as exc:  # meshio exits when no reader parses the file
         raise MeshError(f"cannot read mesh file {path}: meshio could not parse it") from exc
     except Exception as exc:  # meshio raises several types; give one clear error
         raise MeshError(f"cannot read mesh file {path}: {exc}") from exc
 
+
+def _hexahedra(m, path) -> tuple[np.ndarray, np.ndarray]:
+    """(conn (n_elements, 8) int64 in the file's numbering, used (n_points,) bool: nodes of a
+    hexahedron) of the meshio Mesh ``m``. MeshError on other volume cells, no hexahedra, or
+    boundary cells with nodes off the hexahedra."""
     # -- classify cell blocks
     hex_blocks, boundary_blocks, other = [], [], {}
     for ib, block in enumerate(m.cells):
@@ -228,8 +241,14 @@ def read_mesh(path, scale: float = 1.0) -> tuple[np.ndarray, np.ndarray, dict[st
                 f"{path}: {m.cells[ib].type} cells use nodes that belong to no hexahedron; "
                 "lower-dimensional cells are accepted only as boundary tags of the hexahedra"
             )
+    return conn, used
 
-    # -- compact the node numbering to the nodes of hexahedra
+
+def _compact_and_orient(m, path, conn, used, scale) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(X (n, 3) float64 m, conn (n_elements, 8) int32 oriented, new_id (n_points,) int64: the
+    compact index of each file node, -1 off the hexahedra): the node numbering compacted to the
+    nodes of hexahedra, coordinates scaled, elements turned to a positive Jacobian."""
+    n_all = len(m.points)
     new_id = np.full(n_all, -1, dtype=np.int64)
     new_id[used] = np.arange(np.count_nonzero(used))
     X = np.ascontiguousarray(np.asarray(m.points, dtype=np.float64)[used, :3] * float(scale))
@@ -237,16 +256,23 @@ def read_mesh(path, scale: float = 1.0) -> tuple[np.ndarray, np.ndarray, dict[st
         raise MeshError(f"{path}: mesh points must be 3D")
     conn = new_id[conn].astype(np.int32)
     conn, _ = orient_hexahedra(X, conn)
+    return X, conn, new_id
 
-    # -- node sets
-    def _mapped(old_nodes) -> np.ndarray:
-        old = np.unique(np.asarray(old_nodes, dtype=np.int64).ravel())
-        new = new_id[old]
-        return new[new >= 0].astype(np.int32)
 
+def _mapped(new_id: np.ndarray, old_nodes) -> np.ndarray:
+    """Sorted unique compact int32 indices of the file nodes ``old_nodes`` (those off the
+    hexahedra dropped)."""
+    old = np.unique(np.asarray(old_nodes, dtype=np.int64).ravel())
+    new = new_id[old]
+    return new[new >= 0].astype(np.int32)
+
+
+def _node_sets(m, new_id: np.ndarray) -> dict[str, np.ndarray]:
+    """Named node sets of the meshio Mesh ``m`` in the compact numbering: point sets, then cell
+    sets, then Gmsh physical groups (a name already found is kept)."""
     node_sets: dict[str, np.ndarray] = {}
     for name, nodes in (m.point_sets or {}).items():
-        node_sets[str(name)] = _mapped(nodes)
+        node_sets[str(name)] = _mapped(new_id, nodes)
     for name, per_block in (m.cell_sets or {}).items():
         if str(name) in node_sets:
             continue
@@ -256,7 +282,14 @@ def read_mesh(path, scale: float = 1.0) -> tuple[np.ndarray, np.ndarray, dict[st
             if idx is not None and len(idx)
         ]
         if parts:
-            node_sets[str(name)] = _mapped(np.concatenate([p.ravel() for p in parts]))
+            node_sets[str(name)] = _mapped(new_id, np.concatenate([p.ravel() for p in parts]))
+    _physical_sets(m, new_id, node_sets)
+    return node_sets
+
+
+def _physical_sets(m, new_id: np.ndarray, node_sets: dict[str, np.ndarray]) -> None:
+    """Add the nodes of each Gmsh physical group (``gmsh:physical`` cell data, names in
+    ``field_data``) not already in ``node_sets`` to it."""
     phys = (m.cell_data or {}).get("gmsh:physical")
     if phys is not None:
         dim_of = {"vertex": 0, "hexahedron": 3}
@@ -276,8 +309,7 @@ def read_mesh(path, scale: float = 1.0) -> tuple[np.ndarray, np.ndarray, dict[st
                 if np.any(sel):
                     parts.append(np.asarray(block.data, dtype=np.int64)[sel].ravel())
             if parts:
-                node_sets[str(name)] = _mapped(np.concatenate(parts))
-    return X, conn, node_sets
+                node_sets[str(name)] = _mapped(new_id, np.concatenate(parts))
 
 
 def node_element_csr(conn: np.ndarray, n_nodes: int) -> tuple[np.ndarray, np.ndarray]:

@@ -113,60 +113,10 @@ class FEZone:
         ------
         ValueError / MeshError on bad shapes, indices, weights or non-positive Jacobians.
         """
-        X = np.ascontiguousarray(X, dtype=np.float64)
-        conn = np.ascontiguousarray(conn, dtype=np.int32)
-        if X.ndim != 2 or X.shape[1] != 3:
-            raise ValueError(f"X must be (n_nodes, 3), got {X.shape}")
-        if conn.ndim != 2 or conn.shape[1] != 8 or conn.shape[0] == 0:
-            raise ValueError(f"conn must be (n_elements >= 1, 8), got {conn.shape}")
+        X, conn, alpha, hourglass = _checked_arguments(X, conn, element, elem_weight, hourglass)
+        ref = _reference_data(X, conn, element, material, alpha, hourglass)
+        grad, wV, V, npts = ref["grad"], ref["wV"], ref["V"], ref["npts"]
         nn, ne = X.shape[0], conn.shape[0]
-        if conn.min() < 0 or conn.max() >= nn:
-            raise MeshError("connectivity refers to nodes outside 0 .. n_nodes-1")
-        if np.count_nonzero(np.bincount(conn.ravel(), minlength=nn)) != nn:
-            raise MeshError("some nodes belong to no element (they would have no mass)")
-        if element not in ELEMENTS:
-            raise ValueError(f"unknown element {element!r}, expected one of {ELEMENTS}")
-        if elem_weight is None:
-            elem_weight = np.ones(ne)
-        alpha = np.ascontiguousarray(elem_weight, dtype=np.float64).reshape(-1)
-        if alpha.shape != (ne,):
-            raise ValueError(f"elem_weight must be ({ne},), got {alpha.shape}")
-        if np.any(~(alpha > 0.0)) or np.any(alpha > 1.0):
-            raise ValueError("element weights must lie in (0, 1]")
-        hourglass = float(hourglass)
-        if not hourglass >= 0.0:
-            raise ValueError("hourglass coefficient must be >= 0")
-
-        detc = corner_jacobians(X, conn)
-        bad = np.flatnonzero(detc.min(axis=1) <= 0.0)
-        if bad.size:
-            raise MeshError(
-                f"{bad.size} elements have a non-positive corner Jacobian (inverted, folded or "
-                f"degenerate), first (0-based): {bad[:10].tolist()}"
-            )
-
-        lam, mu = material.lame
-        grad_full, dV = K.full_integration_data(X, conn)
-        V = dV.sum(axis=1)
-        if element == "hex8_full":
-            nq = 8
-            grad = grad_full
-            wV = np.ascontiguousarray(dV * alpha[:, None])
-            hg_c = np.zeros((ne, 4, 3))
-            hg_kappa = np.zeros(ne)
-        else:
-            nq = 1
-            b = np.einsum("eq,eqaj->eaj", dV, grad_full) / V[:, None, None]
-            grad = np.ascontiguousarray(b[:, None, :, :])
-            wV = np.ascontiguousarray((V * alpha)[:, None])
-            hg_c = K.hourglass_data(X, conn, b)
-            bb = np.einsum("eaj,eaj->e", b, b)
-            hg_kappa = np.ascontiguousarray(hourglass * alpha * (lam + 2.0 * mu) * V * bb)
-        ptr, slot = node_element_csr(conn, nn)
-        npts = ne * nq
-        xi, _ = gauss_rule(2)
-        Nq = shape_functions(xi)
-        centroids = np.einsum("eq,qa,eai->ei", dV, Nq, X[conn]) / V[:, None]
         zone = cls(
             X=X,
             conn=conn,
@@ -179,10 +129,10 @@ class FEZone:
             wV=wV,
             element_volumes=V,
             char_length=K.characteristic_lengths(X, conn, V),
-            hg_c=hg_c,
-            hg_kappa=hg_kappa,
-            node_ptr=ptr,
-            node_slot=slot,
+            hg_c=ref["hg_c"],
+            hg_kappa=ref["hg_kappa"],
+            node_ptr=ref["ptr"],
+            node_slot=ref["slot"],
             F=np.tile(np.eye(3), (npts, 1, 1)),
             P=np.zeros((npts, 3, 3)),
             psi=np.zeros(npts),
@@ -190,7 +140,7 @@ class FEZone:
             Q=np.zeros((ne, 4, 3)),
             detF=np.ones(ne),
             fe=np.zeros((ne, 8, 3)),
-            _centroids=centroids,
+            _centroids=ref["centroids"],
             _lumped=K.lumped_masses(X, conn, material.density * alpha, nn),
             _b=grad[:, 0],
             _w1=wV[:, 0],
@@ -365,6 +315,79 @@ class FEZone:
     def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
         """Copy the :data:`STATE` arrays back in place (zone interface)."""
         copy_into(self, arrays, self.STATE, "FE zone")
+
+
+def _checked_arguments(X, conn, element, elem_weight, hourglass):
+    """(X (nn, 3) float64, conn (ne, 8) int32, alpha (ne,) float64, hourglass float) of
+    :meth:`FEZone.build`'s arguments, contiguous, after every check: shapes, node indices, nodes
+    without an element, the element name, weights in (0, 1], c_hg >= 0 and positive corner
+    Jacobians. Raises ValueError / MeshError."""
+    X = np.ascontiguousarray(X, dtype=np.float64)
+    conn = np.ascontiguousarray(conn, dtype=np.int32)
+    if X.ndim != 2 or X.shape[1] != 3:
+        raise ValueError(f"X must be (n_nodes, 3), got {X.shape}")
+    if conn.ndim != 2 or conn.shape[1] != 8 or conn.shape[0] == 0:
+        raise ValueError(f"conn must be (n_elements >= 1, 8), got {conn.shape}")
+    nn, ne = X.shape[0], conn.shape[0]
+    if conn.min() < 0 or conn.max() >= nn:
+        raise MeshError("connectivity refers to nodes outside 0 .. n_nodes-1")
+    if np.count_nonzero(np.bincount(conn.ravel(), minlength=nn)) != nn:
+        raise MeshError("some nodes belong to no element (they would have no mass)")
+    if element not in ELEMENTS:
+        raise ValueError(f"unknown element {element!r}, expected one of {ELEMENTS}")
+    if elem_weight is None:
+        elem_weight = np.ones(ne)
+    alpha = np.ascontiguousarray(elem_weight, dtype=np.float64).reshape(-1)
+    if alpha.shape != (ne,):
+        raise ValueError(f"elem_weight must be ({ne},), got {alpha.shape}")
+    if np.any(~(alpha > 0.0)) or np.any(alpha > 1.0):
+        raise ValueError("element weights must lie in (0, 1]")
+    hourglass = float(hourglass)
+    if not hourglass >= 0.0:
+        raise ValueError("hourglass coefficient must be >= 0")
+
+    detc = corner_jacobians(X, conn)
+    bad = np.flatnonzero(detc.min(axis=1) <= 0.0)
+    if bad.size:
+        raise MeshError(
+            f"{bad.size} elements have a non-positive corner Jacobian (inverted, folded or "
+            f"degenerate), first (0-based): {bad[:10].tolist()}"
+        )
+    return X, conn, alpha, hourglass
+
+
+def _reference_data(X, conn, element, material, alpha, hourglass) -> dict:
+    """The reference-configuration data of :meth:`FEZone.build` (checked arguments), by name:
+    ``grad`` (ne, nq, 8, 3) 1/m and ``wV`` (ne, nq) m^3 (2x2x2 Gauss points for 'hex8_full', the
+    mean gradient b_e = (1/V) sum_q dV_q grad_q and alpha V for 'hex8_reduced'), ``V`` (ne,) m^3,
+    the Flanagan-Belytschko hourglass data ``hg_c`` (ne, 4, 3) and ``hg_kappa`` (ne,)
+    (c_hg alpha (lam + 2 mu) V b:b; zeros for 'hex8_full'), the node -> element CSR ``ptr``,
+    ``slot``, ``npts`` = ne nq and the volume-weighted ``centroids`` (ne, 3) m."""
+    nn, ne = X.shape[0], conn.shape[0]
+    lam, mu = material.lame
+    grad_full, dV = K.full_integration_data(X, conn)
+    V = dV.sum(axis=1)
+    if element == "hex8_full":
+        nq = 8
+        grad = grad_full
+        wV = np.ascontiguousarray(dV * alpha[:, None])
+        hg_c = np.zeros((ne, 4, 3))
+        hg_kappa = np.zeros(ne)
+    else:
+        nq = 1
+        b = np.einsum("eq,eqaj->eaj", dV, grad_full) / V[:, None, None]
+        grad = np.ascontiguousarray(b[:, None, :, :])
+        wV = np.ascontiguousarray((V * alpha)[:, None])
+        hg_c = K.hourglass_data(X, conn, b)
+        bb = np.einsum("eaj,eaj->e", b, b)
+        hg_kappa = np.ascontiguousarray(hourglass * alpha * (lam + 2.0 * mu) * V * bb)
+    ptr, slot = node_element_csr(conn, nn)
+    npts = ne * nq
+    xi, _ = gauss_rule(2)
+    Nq = shape_functions(xi)
+    centroids = np.einsum("eq,qa,eai->ei", dV, Nq, X[conn]) / V[:, None]
+    return {"grad": grad, "wV": wV, "V": V, "hg_c": hg_c, "hg_kappa": hg_kappa, "ptr": ptr,
+            "slot": slot, "npts": npts, "centroids": centroids}
 
 
 def inverted_message(element: int, det: float) -> str:

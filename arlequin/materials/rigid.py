@@ -2,7 +2,7 @@
 
 A rigid part (arlequin/contact/rigid.py) has no stress law: it moves as one body of mass
 density x volume (or the part's ``mass``). Only rigid parts may use this model, and rigid parts
-only this one (checked by :mod:`arlequin.deck.load`).
+only this one (checked by :mod:`arlequin.deck.crosscheck`).
 """
 
 from __future__ import annotations

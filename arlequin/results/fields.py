@@ -63,152 +63,63 @@ Cost: creating a segment is ~0.1 ms per dataset (capacity x variables); a frame 
 writes plus two HDF5 flushes and 1 + (blocks) small XDMF rewrites (``fields.xdmf`` grows ~0.4 kB
 per block and variable per frame and is rewritten whole each frame; the per-block files together
 as much again).
+
+This module is the writer; the blocks and names are in :mod:`arlequin.results.field_blocks`, the
+XDMF text in :mod:`arlequin.results.xdmf` and the reader in :mod:`arlequin.results.fields_read`
+(all importable from here, as before).
 """
 
 from __future__ import annotations
 
 import json
 import os
-import re
 import uuid
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
-from xml.sax.saxutils import quoteattr
 
 import h5py
 import numpy as np
 
-from arlequin.results.summary import TMP_PREFIX, atomic_write_bytes
+from arlequin.results.field_blocks import (
+    _RESERVED_ATTRS,
+    DEFAULT_CAPACITY,
+    FIELDS_FORMAT,
+    H5_NAME,
+    MAX_CAPACITY,
+    SYM_TO_FULL,
+    XDMF_NAME,
+    Block,
+    _open_ro,
+    _open_rw,
+    frame_key,
+    part_xdmf_name,
+    segment_name,
+    symmetric_to_full,
+)
+from arlequin.results.fields_read import BlockSeries, FieldSeries, read_fields
+from arlequin.results.summary import TMP_PREFIX, atomic_write_bytes, fsync_path
 from arlequin.results.tables import output_error
+from arlequin.results.xdmf import XDMF_HEAD, XDMF_TAIL, collection_xml, frame_xml, mesh_xml
 
-H5_NAME = "fields.h5"
-XDMF_NAME = "fields.xdmf"
-FIELDS_FORMAT = "arlequin-fields/2"  # 2: tensors stored as 9 components, triangle blocks
-#: Frames per segment when ``expected_frames`` is not given, and the most per segment.
-DEFAULT_CAPACITY = 64
-MAX_CAPACITY = 2048
+__all__ = [
+    "DEFAULT_CAPACITY",
+    "FIELDS_FORMAT",
+    "H5_NAME",
+    "MAX_CAPACITY",
+    "SYM_TO_FULL",
+    "XDMF_NAME",
+    "Block",
+    "BlockSeries",
+    "FieldSeries",
+    "FieldWriter",
+    "frame_key",
+    "part_xdmf_name",
+    "read_fields",
+    "segment_name",
+    "symmetric_to_full",
+]
 
-_NAME_RE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.+-]*$")
-_ATTRIBUTE_TYPE = {1: "Scalar", 3: "Vector", 9: "Tensor"}  # by stored components
-_COMPONENTS = (1, 3, 6, 9)  # declared: 6 is a symmetric tensor, stored as 9
-#: Column j of the stored 3x3 row-major tensor is column SYM_TO_FULL[j] of xx yy zz xy yz xz.
-SYM_TO_FULL = np.array([0, 3, 5, 3, 1, 4, 5, 4, 2], dtype=np.intp)
-_CELL_NODES = {"hexahedron": 8, "triangle": 3}
-_RESERVED_ATTRS = {"fields_format", "run_id"}
-
-
-def part_xdmf_name(block: str) -> str:
-    """File name of the XDMF of one block (a single temporal collection, which meshio reads)."""
-    return f"fields.{block}.xdmf"
-
-
-def symmetric_to_full(s: np.ndarray) -> np.ndarray:
-    """(rows, 9) row-major 3x3 tensors from (rows, 6) symmetric ones in the order
-    xx yy zz xy yz xz."""
-    return np.asarray(s)[:, SYM_TO_FULL]
-
-
-def segment_name(segment: int) -> str:
-    """File name of segment ``segment`` (0 is ``fields.h5``)."""
-    return H5_NAME if segment == 0 else f"fields-{segment:03d}.h5"
-
-
-def frame_key(k: int) -> str:
-    return f"{k:06d}"
-
-
-@dataclass
-class Block:
-    """One mesh block of the field output.
-
-    name : block name (letters, digits, ``_ . + -``), e.g. ``"fe"``, ``"sph"``.
-    kind : ``"hexahedron"`` (FE zone), ``"triangle"`` (a surface: a rigid body) or ``"points"``
-        (SPH particles, one vertex cell each).
-    points : (n, 3) float64 reference coordinates (m).
-    cells : (ne, 8) int32 connectivity in VTK hexahedron order, (ne, 3) int32 triangles, or None
-        for ``"points"``.
-    variables : name -> (center, n_components); center ``"node"`` (n rows) or ``"cell"`` (ne rows;
-        n for points blocks); components 1 (Scalar), 3 (Vector), 6 (symmetric tensor given in the
-        order xx yy zz xy yz xz, stored as 9) or 9 (full tensor, row-major); tensors are written
-        as XDMF ``Tensor`` (see the module docstring).
-    """
-
-    name: str
-    kind: Literal["hexahedron", "triangle", "points"]
-    points: np.ndarray
-    cells: np.ndarray | None
-    variables: dict[str, tuple[str, int]] = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not _NAME_RE.match(self.name):
-            raise ValueError(f"block name {self.name!r}: use letters, digits, _ . + -")
-        if self.kind not in ("hexahedron", "triangle", "points"):
-            raise ValueError(
-                f"block {self.name}: kind must be 'hexahedron', 'triangle' or 'points'"
-            )
-        pts = np.ascontiguousarray(self.points, dtype=np.float64)
-        if pts.ndim != 2 or pts.shape[1] != 3 or pts.shape[0] == 0:
-            raise ValueError(f"block {self.name}: points must be (n>0, 3), got {pts.shape}")
-        if not np.all(np.isfinite(pts)):
-            raise ValueError(f"block {self.name}: points must be finite")
-        self.points = pts
-        n = pts.shape[0]
-        if self.kind in _CELL_NODES:
-            nodes = _CELL_NODES[self.kind]
-            if self.cells is None:
-                raise ValueError(f"block {self.name}: a {self.kind} block needs cells")
-            c = np.asarray(self.cells)
-            if c.ndim != 2 or c.shape[1] != nodes or c.shape[0] == 0 or c.dtype.kind not in "iu":
-                raise ValueError(
-                    f"block {self.name}: cells must be integer (ne>0, {nodes}), "
-                    f"got {c.dtype} {c.shape}"
-                )
-            if c.min() < 0 or c.max() >= n:
-                raise ValueError(f"block {self.name}: cell node index out of [0, {n})")
-            self.cells = np.ascontiguousarray(c, dtype=np.int32)
-        elif self.cells is not None:
-            raise ValueError(f"block {self.name}: a points block takes cells=None")
-        variables = {}
-        for var, spec in dict(self.variables).items():
-            if not isinstance(var, str) or not _NAME_RE.match(var):
-                raise ValueError(f"block {self.name}: variable name {var!r}")
-            center, ncomp = spec
-            if center not in ("node", "cell"):
-                raise ValueError(f"{self.name}/{var}: center must be 'node' or 'cell'")
-            if int(ncomp) not in _COMPONENTS:
-                raise ValueError(f"{self.name}/{var}: components must be 1, 3, 6 or 9")
-            variables[var] = (center, int(ncomp))
-        self.variables = variables
-
-    @property
-    def n_points(self) -> int:
-        return int(self.points.shape[0])
-
-    @property
-    def n_cells(self) -> int:
-        """Hexahedra or triangles, or one vertex cell per particle for a points block."""
-        return self.n_points if self.kind == "points" else int(self.cells.shape[0])
-
-    def rows(self, center: str) -> int:
-        return self.n_points if center == "node" else self.n_cells
-
-    def shape(self, var: str) -> tuple[int, ...]:
-        """Shape of one frame of ``var`` as given to the writer: (rows,) or (rows, c)."""
-        center, c = self.variables[var]
-        r = self.rows(center)
-        return (r,) if c == 1 else (r, c)
-
-    def stored_shape(self, var: str) -> tuple[int, ...]:
-        """Shape of one frame of ``var`` in the file: a symmetric tensor takes 9 columns."""
-        shape = self.shape(var)
-        return (shape[0], 9) if shape[1:] == (6,) else shape
-
-    def connectivity(self) -> np.ndarray:
-        if self.kind != "points":
-            return self.cells
-        return np.arange(self.n_points, dtype=np.int32).reshape(-1, 1)
 
 
 def _dcpl_preallocated(fill_nan: bool = False) -> h5py.h5p.PropDCID:
@@ -278,35 +189,6 @@ def _create_segment(
         raise
 
 
-def _fsync_file(path: Path) -> None:
-    """fsync a file or a directory (no-op where it cannot be opened so, e.g. Windows folders)."""
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
-
-
-def _open_ro(path: Path) -> h5py.File:
-    """Open for reading without a lock: works beside a live writer, in this process or another
-    (the metadata it reads does not change while frames are written)."""
-    try:
-        return h5py.File(path, "r", locking=False)
-    except TypeError:  # h5py too old for ``locking``
-        return h5py.File(path, "r")
-
-
-def _open_rw(path: Path) -> h5py.File:
-    """Open a segment for frame writes, without an HDF5 file lock so viewers can read along."""
-    try:
-        return h5py.File(path, "r+", locking=False)
-    except TypeError:  # h5py too old for ``locking``
-        return h5py.File(path, "r+")
 
 
 @dataclass
@@ -480,70 +362,19 @@ class FieldWriter:
     # -- XDMF --------------------------------------------------------------------------------
     @staticmethod
     def _mesh_xml(b: Block) -> str:
-        n = b.n_points
-        if b.kind != "points":
-            topology = {"hexahedron": "Hexahedron", "triangle": "Triangle"}[b.kind]
-            topo = (
-                f'        <Topology TopologyType="{topology}" NumberOfElements="{b.n_cells}">\n'
-                f'          <DataItem Dimensions="{b.n_cells} {_CELL_NODES[b.kind]}" '
-                f'DataType="Int" Precision="4" '
-                f'Format="HDF">{H5_NAME}:/mesh/{b.name}/connectivity</DataItem>\n'
-                f"        </Topology>\n"
-            )
-        else:
-            topo = (
-                f'        <Topology TopologyType="Polyvertex" NumberOfElements="{n}" '
-                f'NodesPerElement="1">\n'
-                f'          <DataItem Dimensions="{n} 1" DataType="Int" Precision="4" '
-                f'Format="HDF">{H5_NAME}:/mesh/{b.name}/connectivity</DataItem>\n'
-                f"        </Topology>\n"
-            )
-        geom = (
-            f'        <Geometry GeometryType="XYZ">\n'
-            f'          <DataItem Dimensions="{n} 3" DataType="Float" Precision="8" '
-            f'Format="HDF">{H5_NAME}:/mesh/{b.name}/points</DataItem>\n'
-            f"        </Geometry>\n"
-        )
-        return topo + geom
+        return mesh_xml(b)
 
     def _frame_xml(self, b: Block, k: int, time: float, h5name: str) -> str:
-        prec = self.dtype.itemsize
-        parts = [
-            f'      <Grid Name={quoteattr(b.name)} GridType="Uniform">\n',
-            f'        <Time Value="{float(time)!r}"/>\n',
-            self._static_xml[b.name],
-        ]
-        for var, center in ((v, spec[0]) for v, spec in b.variables.items()):
-            shape = b.stored_shape(var)
-            dims = " ".join(str(s) for s in shape)
-            kind = _ATTRIBUTE_TYPE[1 if len(shape) == 1 else shape[1]]
-            parts.append(
-                f'        <Attribute Name={quoteattr(var)} AttributeType="{kind}" '
-                f'Center="{"Node" if center == "node" else "Cell"}">\n'
-                f'          <DataItem Dimensions="{dims}" DataType="Float" Precision="{prec}" '
-                f'Format="HDF">{h5name}:/frames/{b.name}/{var}/{frame_key(k)}</DataItem>\n'
-                f"        </Attribute>\n"
-            )
-        parts.append("      </Grid>\n")
-        return "".join(parts)
+        return frame_xml(b, k, time, h5name, self._static_xml[b.name], self.dtype.itemsize)
 
     def _collection_xml(self, b: Block, new: Mapping[str, bytes] | None) -> list[bytes]:
         """One block's temporal collection: the completed frames plus ``new[b.name]``."""
-        out = [
-            f'    <Grid Name={quoteattr(b.name)} GridType="Collection" '
-            f'CollectionType="Temporal">\n'.encode(),
-            self._frames_xml[b.name],
-        ]
-        if new is not None:
-            out.append(new[b.name])
-        out.append(b"    </Grid>\n")
-        return out
+        return collection_xml(b, self._frames_xml[b.name], None if new is None else new[b.name])
 
     def _write_xdmf(self, new: Mapping[str, bytes] | None = None) -> None:
         """Rewrite ``fields.xdmf`` (every block), then each ``fields.<block>.xdmf``, with the
         completed frames plus ``new`` (one <Grid> per block)."""
-        head = b'<?xml version="1.0" encoding="utf-8"?>\n<Xdmf Version="3.0">\n  <Domain>\n'
-        tail = b"  </Domain>\n</Xdmf>\n"
+        head, tail = XDMF_HEAD, XDMF_TAIL
         out = [head]
         for b in self.blocks:
             out += self._collection_xml(b, new)
@@ -657,83 +488,11 @@ class FieldWriter:
             seg.file.close()
         if self.fsync:
             for b in self.blocks:
-                _fsync_file(self.part_xdmf_path(b.name))
-            _fsync_file(self.out_dir)
+                fsync_path(self.part_xdmf_path(b.name))
+            fsync_path(self.out_dir)
 
     def __enter__(self) -> FieldWriter:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-
-# -- reading back ----------------------------------------------------------------------------
-@dataclass
-class BlockSeries:
-    """A block read back: mesh and (frames, rows[, c]) arrays per variable."""
-
-    name: str
-    kind: str
-    points: np.ndarray
-    connectivity: np.ndarray
-    centers: dict[str, str]
-    variables: dict[str, np.ndarray]
-
-
-@dataclass
-class FieldSeries:
-    """``fields.h5`` read back: the completed frames only."""
-
-    times: np.ndarray
-    blocks: dict[str, BlockSeries]
-    metadata: dict[str, str]
-
-
-def read_fields(path: str | os.PathLike) -> FieldSeries:
-    """Read an output directory (or its ``fields.h5``) written by :class:`FieldWriter`.
-
-    Frames are those whose ``time`` is set, in order over the segments; frames of a run killed
-    half-way are all there up to the last one completed.
-    """
-    path = Path(path)
-    h5 = path / H5_NAME if path.is_dir() else path
-    out_dir = h5.parent
-    with _open_ro(h5) as f:
-        run_id = str(f.attrs["run_id"])
-        metadata = {k: str(v) for k, v in f.attrs.items() if k not in _RESERVED_ATTRS}
-        blocks = {}
-        shapes = {}
-        for name, g in f["mesh"].items():
-            frames = f.get(f"frames/{name}", {})
-            centers = {v: str(frames[v].attrs["center"]) for v in frames}
-            shapes[name] = {v: frames[v][frame_key(0)].shape for v in frames}
-            blocks[name] = BlockSeries(
-                name,
-                str(g.attrs["kind"]),
-                g["points"][()],
-                g["connectivity"][()],
-                centers,
-                {v: [] for v in centers},
-            )
-    times: list[float] = []
-    segment = 0
-    complete = True
-    while complete and (out_dir / segment_name(segment)).exists():
-        with _open_ro(out_dir / segment_name(segment)) as f:
-            fr = f["frames"]
-            if str(fr.attrs["run_id"]) != run_id or int(fr.attrs["first_frame"]) != len(times):
-                break
-            t = fr["time"][()]
-            done = int(np.argmin(np.isfinite(t))) if not np.all(np.isfinite(t)) else t.size
-            complete = done == t.size
-            first = int(fr.attrs["first_frame"])
-            for k in range(first, first + done):
-                for name, bs in blocks.items():
-                    for v in bs.variables:
-                        bs.variables[v].append(fr[f"{name}/{v}/{frame_key(k)}"][()])
-            times.extend(t[:done].tolist())
-        segment += 1
-    for name, bs in blocks.items():
-        for v, frames in bs.variables.items():
-            bs.variables[v] = np.stack(frames) if frames else np.empty((0, *shapes[name][v]))
-    return FieldSeries(np.array(times, dtype=np.float64), blocks, metadata)

@@ -26,10 +26,11 @@ import numpy as np
 TMP_PREFIX = ".arlequin-tmp-"
 
 
-def _fsync_dir(directory: Path) -> None:
-    """fsync a directory so a rename inside it is durable (no-op where unsupported)."""
+def fsync_path(path: Path) -> None:
+    """fsync a file, or a directory so that a rename inside it is durable (no-op where
+    unsupported)."""
     try:
-        fd = os.open(directory, os.O_RDONLY)
+        fd = os.open(path, os.O_RDONLY)
     except OSError:  # Windows cannot open directories; the rename is still atomic there
         return
     try:
@@ -79,7 +80,7 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes, *, fsync: bool = Tr
             pass
         raise
     if fsync:
-        _fsync_dir(path.parent)
+        fsync_path(path.parent)
 
 
 def atomic_write_text(path: str | os.PathLike, text: str, *, fsync: bool = True) -> None:

@@ -35,6 +35,8 @@ from pathlib import Path
 
 import numpy as np
 
+from arlequin.results.summary import fsync_path
+
 CHECKPOINT_FORMAT = "arlequin-checkpoint/1"
 PREFIX = "checkpoint-"
 SUFFIX = ".npz"
@@ -125,14 +127,7 @@ def write_checkpoint(out_dir: Path, arrays: dict[str, np.ndarray], meta: dict) -
         except OSError:
             pass
         raise
-    try:  # the rename itself reaches the disk
-        fd = os.open(out_dir, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-    except OSError:
-        pass
+    fsync_path(out_dir)  # the rename itself reaches the disk
     for old in checkpoints(out_dir):
         if old != final:
             old.unlink(missing_ok=True)
