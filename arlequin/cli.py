@@ -228,7 +228,8 @@ def sweep_cmd(deck, vary, jobs, out, scheduler, threads, timeout, no_plot, overr
     (sweep.csv: varied values, status, error against reference:, wall time, steps, sizes,
     extrema) and a plot of error against wall time (sweep.png). Finished runs of an earlier
     identical sweep are reused; a failed run is a row with its diagnosis."""
-    from arlequin.app.sweep import SweepLocked, parse_vary, sweep
+    from arlequin.app.sweep import parse_vary, sweep
+    from arlequin.app.sweep_lock import SweepLocked
 
     _load(deck, overrides)  # a bad base deck is refused before any run starts
     try:

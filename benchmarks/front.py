@@ -58,7 +58,8 @@ def main(argv=None) -> int:
                          "for its slowest thread, which makes multi-threaded timings erratic)")
     args = ap.parse_args(argv)
 
-    from arlequin.app.sweep import plot_series, read_table, sweep
+    from arlequin.app.sweep import read_table, sweep
+    from arlequin.app.sweep_plot import plot_series
 
     families = args.only or list(FAMILIES)
     tables = {}

@@ -43,13 +43,14 @@ import math
 import os
 import re
 import signal
-import socket
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 from arlequin import __version__
+from arlequin.app.sweep_lock import SweepLock
+from arlequin.app.sweep_plot import plot_sweep
 
 #: statuses whose row is reused by a later sweep (a rerun would give the same outcome)
 FINAL = ("finished", "unstable", "deck_error")
@@ -281,122 +282,6 @@ def figures(deck, summary: dict) -> dict:
 
 
 # ----------------------------------------------------------------------------- one sweep per folder
-class SweepLocked(RuntimeError):
-    """Another live sweep holds the output folder (``holder``: its lock file's record)."""
-
-    def __init__(self, path: Path, holder: dict):
-        self.path, self.holder = path, holder
-        who = (f"pid {holder.get('pid')} on {holder.get('host')}, started {holder.get('started')}"
-               if holder.get("pid") else "starting")
-        super().__init__(f"{path.parent} is in use by another sweep ({who}; lock file {path}): "
-                         "wait for it to end or give another --output")
-
-
-def _process_start(pid: int) -> str | None:
-    """Start time of process ``pid`` (clock ticks since boot, /proc/<pid>/stat field 22), or None."""
-    try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return None
-    return stat.rsplit(")", 1)[1].split()[19]
-
-
-def _alive(holder: dict) -> bool:
-    """Is the process that wrote ``holder`` still running (same pid, same start time)?
-    A lock of another host cannot be checked and counts as alive."""
-    if holder.get("host") != socket.gethostname():
-        return True
-    pid = holder.get("pid")
-    if not isinstance(pid, int) or pid <= 0:
-        return False
-    start = _process_start(pid)
-    if start is None:
-        try:
-            os.kill(pid, 0)
-        except ProcessLookupError:
-            return False
-        except PermissionError:
-            return True
-        return holder.get("start") is None  # no /proc: the pid alone
-    return start == holder.get("start")
-
-
-class SweepLock:
-    """``sweep.lock`` in a sweep folder, held while the sweep runs (a context manager).
-
-    The file holds the holder's pid, its start time (so that a recycled pid is not taken for the
-    holder), host and start date. Mutual exclusion is an exclusive ``flock`` on the file, which
-    the kernel drops when the holder dies whatever kills it; where the file system has no
-    ``flock``, a lock whose process is gone (by pid and start time) is taken over. A second
-    sweep raises :class:`SweepLocked`.
-    """
-
-    NAME = "sweep.lock"
-
-    def __init__(self, folder):
-        self.path = Path(folder) / self.NAME
-        self._fd = None
-
-    def _record(self) -> dict:
-        pid = os.getpid()
-        return {"pid": pid, "start": _process_start(pid), "host": socket.gethostname(),
-                "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
-
-    def holder(self) -> dict:
-        """The record in the lock file ({} if none or unreadable)."""
-        try:
-            data = json.loads(self.path.read_text())
-        except (OSError, ValueError):
-            return {}
-        return data if isinstance(data, dict) else {}
-
-    def acquire(self) -> SweepLock:
-        import fcntl
-
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        for _ in range(20):
-            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
-            try:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                os.close(fd)
-                raise SweepLocked(self.path, self.holder()) from None
-            except OSError:  # no flock on this file system: the pid and start time decide
-                holder = self.holder()
-                if holder and holder.get("pid") != os.getpid() and _alive(holder):
-                    os.close(fd)
-                    raise SweepLocked(self.path, holder) from None
-            try:
-                same = os.fstat(fd).st_ino == os.stat(self.path).st_ino
-            except FileNotFoundError:
-                same = False
-            if not same:  # the previous holder removed the file after we opened it: again
-                os.close(fd)
-                continue
-            os.ftruncate(fd, 0)
-            os.write(fd, json.dumps(self._record()).encode())
-            os.fsync(fd)
-            self._fd = fd
-            return self
-        raise SweepLocked(self.path, self.holder())  # pragma: no cover - 20 lost races
-
-    def release(self) -> None:
-        if self._fd is None:
-            return
-        try:
-            self.path.unlink(missing_ok=True)  # before the unlock: a waiter then sees a new file
-        finally:
-            os.close(self._fd)  # drops the flock
-            self._fd = None
-
-    def __enter__(self) -> SweepLock:
-        return self.acquire()
-
-    def __exit__(self, *exc) -> None:
-        self.release()
-
-
-# ----------------------------------------------------------------------------- the sweep
 def _reusable(folder: Path, key: str) -> dict | None:
     row = _read_json(folder / "row.json")
     if isinstance(row, dict) and row.get("_key") == key and row.get("status") in FINAL:
@@ -570,70 +455,3 @@ def _jsonable(row: dict) -> dict:
 
 
 # ----------------------------------------------------------------------------- the plot
-def plot_series(series: dict, path, title: str = "", xlabel: str = "wall time (s)",
-                ylabel: str = "largest relative error against the reference (%)") -> Path | None:
-    """Log-log plot of error (fraction, drawn in %) against cost, one line per series.
-
-    ``series``: ``{label: [(cost, error, point_label), ...]}``; points without a finite
-    positive cost or a finite error are left out. Returns the path, or None if nothing to draw.
-    """
-    clean = {}
-    for name, pts in series.items():
-        p = [(x, max(abs(y), 1e-12), lab) for x, y, lab in pts
-             if isinstance(x, (int, float)) and isinstance(y, (int, float))
-             and math.isfinite(x) and x > 0 and math.isfinite(y)]
-        if p:
-            clean[name] = sorted(p)
-    if not clean:
-        return None
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6.4, 4.6), dpi=120)
-    for name, pts in clean.items():
-        xs = [p[0] for p in pts]
-        ys = [100 * p[1] for p in pts]
-        ax.plot(xs, ys, "o-", label=name)
-        for x, y, lab in zip(xs, ys, [p[2] for p in pts]):
-            if lab:
-                ax.annotate(lab, (x, y), textcoords="offset points", xytext=(4, 4), fontsize=7)
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
-
-    for axis, values in ((ax.xaxis, [p[0] for v in clean.values() for p in v]),
-                         (ax.yaxis, [100 * p[1] for v in clean.values() for p in v])):
-        lo, hi = min(values), max(values)
-        mid = math.sqrt(lo * hi)
-        span = max(hi / lo, 3.0) ** 0.5 * 1.15  # at least a factor 3: a 1-2-5 tick falls inside
-        (ax.set_xlim if axis is ax.xaxis else ax.set_ylim)(mid / span, mid * span)
-        axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
-        axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
-        axis.set_minor_formatter(NullFormatter())
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel(ylabel)
-    ax.set_title(title, fontsize=10)
-    ax.grid(True, which="both", alpha=0.3)
-    if len(clean) > 1 or next(iter(clean)):
-        ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return Path(path)
-
-
-def plot_sweep(rows: list[dict], keys: list[str], path, title: str = "") -> Path | None:
-    """``sweep.png``: error against wall time; runs that differ in the first varied key only
-    are joined by a line (one line per combination of the other keys)."""
-    series: dict = {}
-    for r in rows:
-        if r.get("status") != "finished":
-            continue
-        group = ", ".join(f"{k.split('.')[-1]}={r.get(k)}" for k in keys[1:])
-        lab = f"{keys[0].split('.')[-1]}={r.get(keys[0])}" if keys else ""
-        series.setdefault(group, []).append((r.get("wall_time"), r.get("error"), lab))
-    skipped = sum(1 for r in rows if r.get("status") != "finished" or not isinstance(r.get("error"), float))
-    note = f" ({skipped} run(s) without a reference error not drawn)" if skipped else ""
-    return plot_series(series, path, title=f"speed-accuracy trade: {title}{note}")

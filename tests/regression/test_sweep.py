@@ -397,12 +397,12 @@ def test_a_second_sweep_on_one_folder_is_refused_and_a_dead_holders_lock_is_take
     import subprocess
     import sys
 
-    from arlequin.app.sweep import SweepLock, SweepLocked
+    from arlequin.app.sweep_lock import SweepLock, SweepLocked
     from tests.children import read_lines
 
     out = tmp_path / "s"
     holder = subprocess.Popen(
-        [sys.executable, "-c", "import sys, time\nfrom arlequin.app.sweep import SweepLock\n"
+        [sys.executable, "-c", "import sys, time\nfrom arlequin.app.sweep_lock import SweepLock\n"
          "lock = SweepLock(sys.argv[1]).acquire()\nprint('held', flush=True)\ntime.sleep(120)", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
@@ -429,7 +429,7 @@ def test_a_lock_record_is_alive_only_for_the_same_pid_and_start_time():
     import subprocess
     import sys
 
-    from arlequin.app.sweep import _alive, _process_start
+    from arlequin.app.sweep_lock import _alive, _process_start
 
     me = {"pid": os.getpid(), "start": _process_start(os.getpid()), "host": socket.gethostname()}
     assert _alive(me)
