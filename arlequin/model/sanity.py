@@ -37,7 +37,7 @@ def part_sizes(deck, geoms: dict, zones: list) -> dict[str, float]:
 def _scales(deck) -> str:
     """``parts.<name>.mesh.scale = <value>`` of every part read from a mesh file."""
     keys = [f"parts.{name}.mesh.scale = {float(p.mesh.scale):g}" for name, p in deck.parts.items()
-            if getattr(p, "mesh", None) is not None and p.mesh.file is not None]
+            if p.kind == "fe" and p.mesh.file is not None]
     return ", ".join(keys)
 
 
