@@ -328,6 +328,14 @@ def _first_call_deck(kind: str) -> str:
         couplings=[{"parts": ["bar_fe", "bar_sph"], "weights": {"bar_sph": 0.5, "bar_fe": 0.5}}])
 
 
+def _first_call(kind: str, tmp: Path) -> tuple[str, float, dict]:
+    """(the small deck of ``kind``, the one-time cost of its first run (s), a warm run of it)."""
+    text = _first_call_deck(kind)
+    first = _timed_run(text, tmp)[0]
+    warm = _loop_warm(text, tmp)
+    return text, max(0.0, first["loop"] - warm["loop"]), warm
+
+
 def _probe_warm(tmp: Path) -> dict:
     """Run each first-call deck once (numba compiles and caches their kernels); measures nothing."""
     for kind in ("fe", "sph", "mixed"):
@@ -341,10 +349,7 @@ def _probe_fe(tmp: Path) -> dict:
     from arlequin.model.builder import build_model
 
     out: dict = {}
-    small = _first_call_deck("fe")
-    first = _timed_run(small, tmp)[0]
-    warm = _loop_warm(small, tmp)
-    out["first_call"] = max(0.0, first["loop"] - warm["loop"])
+    small, out["first_call"], warm = _first_call("fe", tmp)
     out["close"] = max(0.0, warm["wall"] - warm["build"] - warm["loop"])
     # FE kernels alone, per element and step, serial (small) and parallel (large)
     fe_elem = {}
@@ -397,9 +402,7 @@ def _probe_sph(tmp: Path) -> dict:
     from arlequin.sph.zone import SPHZone
 
     out: dict = {}
-    small = _first_call_deck("sph")
-    first = _timed_run(small, tmp)[0]
-    out["first_call"] = max(0.0, first["loop"] - _loop_warm(small, tmp)["loop"])
+    small, out["first_call"], _ = _first_call("sph", tmp)
     # the SPH force kernels alone: per particle and pair (h = s and h = 1.6 s), and the
     # extra per pair of the hourglass control and of the artificial viscosity
     mat = build_material(SimpleNamespace(**_MAT["concrete"]))
@@ -439,10 +442,7 @@ def _probe_mixed(tmp: Path) -> dict:
     from arlequin.model.builder import build_model
 
     out: dict = {}
-    text = _first_call_deck("mixed")
-    first = _timed_run(text, tmp)[0]
-    warm = _loop_warm(text, tmp)
-    out["first_call"] = max(0.0, first["loop"] - warm["loop"])
+    text, out["first_call"], warm = _first_call("mixed", tmp)
     out["step"] = warm["loop"] / warm["steps"]
     m = build_model(load_deck_text(text, tmp))
     zf, zs = m.zones[0], m.zones[1]
