@@ -53,7 +53,10 @@ title: 15 g ogive at 664 m/s into a high-strength concrete slab (paper Table 3),
 #   stretches (METHOD.md section 6); particles no longer bonded repel by self-contact.
 # * SPH numerics: the zone's documented defaults (cubic spline, h = spacing, hourglass 1.0,
 #   viscosity 0.06 / 1.5, the usual bulk-viscosity magnitudes of explicit shock codes).
-# * Contact: penalty, stiffness auto (arlequin/contact/penalty.py), frictionless: steel on
+# * Contact: the projectile on the core's particles and on the slab's FE nodes (a projectile
+#   that leaves the core, at speeds above 1000 m/s, then meets the elastic slab instead of
+#   passing through it; at 664 m/s no node is reached, the figures are those without it).
+#   Penalty, stiffness auto (arlequin/contact/penalty.py), frictionless: steel on
 #   concrete has a dynamic friction coefficient of order 0.1-0.2 at these speeds, and the sliding
 #   distance is one nose length; friction 0.2 is in the sensitivity table.
 # * Time: end 150 us, long enough for the projectile to stop (about 2 x DOP / v = 96 us at a
@@ -115,6 +118,7 @@ constraints:
 
 contacts:
   - {parts: [projectile, core]}
+  - {parts: [projectile, slab]}   # its nodes: a nose that leaves the core meets the elastic slab
   - {parts: [core, core]}
 
 time: {end: 150 us, safety: 0.9}

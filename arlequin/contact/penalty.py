@@ -1,4 +1,5 @@
-"""Penalty contact between a rigid body and the particles of an SPH zone (node-to-surface).
+"""Penalty contact between a rigid body and the particles of an SPH zone or the nodes of an FE
+zone (node-to-surface; "particle" below is either).
 
 For each particle at x_i = X_i + u_i with signed distance g_i = g(x_i) < 0 (inside the body,
 :mod:`arlequin.contact.rigid`) and outward normal n_i = grad g (x_i):
@@ -214,7 +215,7 @@ def friction_settings(spec, zones, target: int, dt_stable: float, label: str, wa
 
 @dataclass
 class RigidContact:
-    """Penalty contact of rigid zone ``body`` on SPH zone ``target`` (indices into model.zones).
+    """Penalty contact of rigid zone ``body`` on SPH or FE zone ``target`` (indices into model.zones).
 
     ``k_const`` (N/m) and ``k_per_mass`` (N/m/kg): k_i = k_const + k_per_mass m_i.
     ``friction`` mu (-, 0: frictionless), ``v_reg`` (m/s) its regularisation velocity and

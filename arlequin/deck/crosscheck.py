@@ -126,7 +126,7 @@ def _check_part_materials(src: _Quiet, materials: dict, parts: dict, kinds: dict
 
 
 def _check_section_parts(src: _Quiet, data: dict, parts: dict, kinds: dict) -> None:
-    """Couplings pair one fe and one sph part, contacts one rigid and one sph part or sph parts,
+    """Couplings pair one fe and one sph part, contacts one rigid and one sph or fe part or sph parts,
     and every ``parts`` list of the list sections names parts."""
     for i, coupling in _items(data.get("couplings")):
         names = _get(coupling, "parts")
@@ -141,7 +141,8 @@ def _check_section_parts(src: _Quiet, data: dict, parts: dict, kinds: dict) -> N
 
 
 def _check_contact_kinds(src: _Quiet, kinds: dict, i: int, contact) -> None:
-    """A contact pairs one rigid and one sph part (arlequin/contact/penalty.py) or two sph parts,
+    """A contact pairs one rigid part and one sph or fe part (arlequin/contact/penalty.py: its
+    particles or nodes against the body's surface) or two sph parts,
     the same one twice for its self-contact (arlequin/contact/particles.py), which alone take
     ``contact_distance`` and ``skin``."""
     path = ("contacts", i, "parts")
@@ -153,10 +154,10 @@ def _check_contact_kinds(src: _Quiet, kinds: dict, i: int, contact) -> None:
     if names[0] == names[1] and pair != ["sph", "sph"]:
         src.add(path, f"a self-contact (the same part twice) needs an sph part ({names[0]} is {pair[0]})",
                 names)
-    elif pair not in (["rigid", "sph"], ["sph", "sph"]):
-        src.add(path, "must pair one rigid part and one sph part, or sph parts (the same one twice: "
-                "its self-contact)", pair)
-    elif pair == ["rigid", "sph"]:
+    elif pair not in (["rigid", "sph"], ["fe", "rigid"], ["sph", "sph"]):
+        src.add(path, "must pair one rigid part and one sph or fe part, or sph parts (the same one "
+                "twice: its self-contact)", pair)
+    elif "rigid" in pair:
         for key in ("contact_distance", "skin"):
             if isinstance(contact, dict) and key in contact:
                 src.add(("contacts", i, key), "only for a contact between sph parts", contact[key])

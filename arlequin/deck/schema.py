@@ -1047,7 +1047,8 @@ def _stiffness(value):
 class ContactSpec(Spec):
     """Penalty contact between two parts; ``stiffness`` "auto" lets the model choose.
 
-    A rigid and an sph part (arlequin/contact/penalty.py), or two sph parts, the same one twice
+    A rigid and an sph or fe part (arlequin/contact/penalty.py: particles or nodes against the
+    body's surface), or two sph parts, the same one twice
     for its self-contact (arlequin/contact/particles.py): ``contact_distance`` (default: the
     spacing) and the Verlet ``skin`` (default 0.3 x contact_distance) only for those.
     """

@@ -46,6 +46,20 @@ A point at D = D_crit keeps the residual secant stiffness (1 - D_crit) C in tens
 compression alike (METHOD.md: S = (1 - D) C : E with D = D_crit close to 1); the separation of
 failed SPH particles is the fracture rule of METHOD.md section 6 (bond removal), not this law's.
 
+Strength surface (option ``strength``, docs/method.md section 7): the stress acts on the elastic
+strain E - E_p, S = (1 - D) C : (E - E_p), and its von Mises value q is bounded by the
+pressure-dependent surface of Holmquist, Johnson & Cook (1993, 14th Int. Symp. Ballistics,
+591-600), normalised by f_c,
+
+    Y(p, D) = f_c min(S_max, A (1 - D) + B <p / f_c>+^N),   p = -tr(S) / 3.
+
+Past it, the deviator is returned radially at fixed pressure (closed form):
+E_p += (1 - Y/q_trial) dev(E - E_p). D is still the Mazars damage of the total strain E. No flow in
+a call at dt = 0 (the refracture's; the next step returns the point). The dissipation is then the
+step's trapezoidal work 1/2 (S_old + S) : (E - E_old) less the change of the stored energy (damage
+and plastic flow in one column, the energy the central-difference step puts in); the strain of
+the last call is kept for it (columns STRAIN..). The bound acts on the PK2 stress.
+
 Energy: psi is the stored energy. The energy released by damage, dw_d = psi_e dD >= 0, is
 accumulated per point in ``state[:, DISSIPATION]`` (J/m^3, trapezoidal in psi_e, consistent with a
 midpoint-rule stress power). The energy balance of a damaging run needs a damage-dissipation
@@ -63,6 +77,9 @@ History columns of ``state`` (zeros at t = 0 are the virgin state):
     STATIC_DAMAGE  D_nc at the last call (-)
     DISSIPATION    energy dissipated by damage so far (J/m^3 of reference volume)
     PSI_ELASTIC    psi_e at the last call (J/m^3), for the trapezoidal dissipation
+
+With ``strength`` six columns of plastic strain follow (PLASTIC.., Ep_xx Ep_yy Ep_zz Ep_xy Ep_xz
+Ep_yz) and six of the strain at the last call (STRAIN.., E_xx ... E_yz).
 
 The kernel integrates the history once per call: call it once per time step.
 """
@@ -93,12 +110,25 @@ from arlequin.materials.elastic import green_lagrange
 #: Columns of the history array.
 KAPPA, DAMAGE, STATIC_DAMAGE, DISSIPATION, PSI_ELASTIC = 0, 1, 2, 3, 4
 N_STATE = 5
+#: With a ``strength`` surface: the plastic Green-Lagrange strain (00 11 22 01 02 12) follows.
+PLASTIC = 5
+#: ... and the total strain at the last call (00 11 22 01 02 12), for the step's work.
+STRAIN = 11
+N_STATE_STRENGTH = 17
 #: Their names (Material.state_names, the columns of ``arlequin point``).
 STATE_NAMES = ("kappa", "D", "D_nc", "dissipation", "psi_e")
+STRENGTH_STATE_NAMES = STATE_NAMES + (
+    "Ep_xx", "Ep_yy", "Ep_zz", "Ep_xy", "Ep_xz", "Ep_yz",
+    "E_xx", "E_yy", "E_zz", "E_xy", "E_xz", "E_yz",
+)  # fmt: skip
+#: Relative overshoot of the surface below which no return is made: a point on the surface stays
+#: put when it is called again at the same strain (the rows-limited refracture relies on it).
+RETURN_TOLERANCE = 1e-12
 #: Layout of the packed parameter array (see :func:`pack_params`).
 PARAM_NAMES = (
     "lambda", "mu", "young", "poisson", "kappa0", "At", "Bt", "Ac", "Bc", "beta",
     "dynamic", "a", "tau_c", "critical_damage",
+    "fc", "strength_A", "strength_B", "strength_N", "strength_max", "strength",
 )  # fmt: skip
 EQUIVALENT_STRAINS = ("mazars", "dynamic")
 
@@ -254,6 +284,20 @@ def branch_damage(kappa, kappa0, A, B):
 
 
 @njit(cache=True, inline="always")
+def strength_surface(p, scale, params):
+    """Largest von Mises stress at pressure ``p`` (Pa, > 0 in compression) and 1 - D = ``scale``:
+
+        Y = f_c min(S_max, A (1 - D) + B <p / f_c>+^N)       (Holmquist, Johnson & Cook 1993)
+    """
+    fc = params[14]
+    ps = p / fc
+    y = params[15] * scale
+    if ps > 0.0:
+        y += params[16] * ps ** params[17]
+    return fc * min(y, params[18])
+
+
+@njit(cache=True, inline="always")
 def mazars_point(F, params, st, dt, P):
     """Update the history row ``st`` of one point, write its PK1 into ``P``; returns psi."""
     lam = params[0]
@@ -303,16 +347,88 @@ def mazars_point(F, params, st, dt, P):
     st[0] = kappa
     st[1] = d
     st[2] = d_nc
-    st[3] += 0.5 * (st[4] + psi_e) * (d - d_old)
+    scale = 1.0 - d
+    strength = params[19] > 0.5
+    if strength:
+        # the stress at the start of the step (from the stored strains) and the strain increment:
+        # the dissipation is the step's trapezoidal work less the change of stored energy
+        so = 1.0 - d_old
+        o00 = st[11] - st[5]
+        o11 = st[12] - st[6]
+        o22 = st[13] - st[7]
+        tro = o00 + o11 + o22
+        psi_old = so * st[4]
+        w_old00 = so * (lam * tro + 2.0 * mu * o00)
+        w_old11 = so * (lam * tro + 2.0 * mu * o11)
+        w_old22 = so * (lam * tro + 2.0 * mu * o22)
+        w_old01 = so * 2.0 * mu * (st[14] - st[8])
+        w_old02 = so * 2.0 * mu * (st[15] - st[9])
+        w_old12 = so * 2.0 * mu * (st[16] - st[10])
+        d00 = E00 - st[11]
+        d11 = E11 - st[12]
+        d22 = E22 - st[13]
+        d01 = E01 - st[14]
+        d02 = E02 - st[15]
+        d12 = E12 - st[16]
+        st[11] = E00
+        st[12] = E11
+        st[13] = E22
+        st[14] = E01
+        st[15] = E02
+        st[16] = E12
+        # the stress acts on the elastic strain E - E_p
+        E00 -= st[5]
+        E11 -= st[6]
+        E22 -= st[7]
+        E01 -= st[8]
+        E02 -= st[9]
+        E12 -= st[10]
+        tr = E00 + E11 + E22
+        m = tr / 3.0
+        x00 = E00 - m
+        x11 = E11 - m
+        x22 = E22 - m
+        xx = x00 * x00 + x11 * x11 + x22 * x22 + 2.0 * (E01 * E01 + E02 * E02 + E12 * E12)
+        q = scale * 2.0 * mu * math.sqrt(1.5 * xx)  # von Mises of S = (1 - D) 2 mu dev(E_e)
+        y = strength_surface(-scale * (lam + 2.0 * mu / 3.0) * tr, scale, params)
+        # no flow at dt = 0 (a refracture call): the next step returns the point
+        if dt > 0.0 and q > y * (1.0 + RETURN_TOLERANCE):
+            # radial return of the deviator at fixed pressure: E_p += (1 - y/q) dev(E_e)
+            g = 1.0 - y / q
+            st[5] += g * x00
+            st[6] += g * x11
+            st[7] += g * x22
+            st[8] += g * E01
+            st[9] += g * E02
+            st[10] += g * E12
+            # the elastic strain from the stored strains, as the next call will form it: a call
+            # at the same strain then gives the same bits (the rows-limited refracture relies on it)
+            E00 = st[11] - st[5]
+            E11 = st[12] - st[6]
+            E22 = st[13] - st[7]
+            E01 = st[14] - st[8]
+            E02 = st[15] - st[9]
+            E12 = st[16] - st[10]
+            tr = E00 + E11 + E22
+        ee = E00 * E00 + E11 * E11 + E22 * E22 + 2.0 * (E01 * E01 + E02 * E02 + E12 * E12)
+        psi_e = 0.5 * lam * tr * tr + mu * ee
+    else:
+        st[3] += 0.5 * (st[4] + psi_e) * (d - d_old)
     st[4] = psi_e
     # elastic.svk_point(F, lam, mu, 1 - d, P) on the strain already at hand (same arithmetic)
-    scale = 1.0 - d
     S00 = scale * (lam * tr + 2.0 * mu * E00)
     S11 = scale * (lam * tr + 2.0 * mu * E11)
     S22 = scale * (lam * tr + 2.0 * mu * E22)
     S01 = scale * 2.0 * mu * E01
     S02 = scale * 2.0 * mu * E02
     S12 = scale * 2.0 * mu * E12
+    psi = scale * psi_e
+    if strength and dt > 0.0:
+        w = 0.5 * (
+            (w_old00 + S00) * d00 + (w_old11 + S11) * d11 + (w_old22 + S22) * d22
+            + 2.0 * ((w_old01 + S01) * d01 + (w_old02 + S02) * d02 + (w_old12 + S12) * d12)
+        )
+        st[3] += w - (psi - psi_old)
     for i in range(3):
         Fi0 = F[i, 0]
         Fi1 = F[i, 1]
@@ -320,7 +436,7 @@ def mazars_point(F, params, st, dt, P):
         P[i, 0] = Fi0 * S00 + Fi1 * S01 + Fi2 * S02
         P[i, 1] = Fi0 * S01 + Fi1 * S11 + Fi2 * S12
         P[i, 2] = Fi0 * S02 + Fi1 * S12 + Fi2 * S22
-    return scale * psi_e
+    return psi
 
 
 @njit(cache=True, parallel=True)
@@ -343,8 +459,11 @@ def pack_params(
     a: float = 1.0,
     tau_c: float = 0.0,
     critical_damage: float = 0.99,
+    strength: tuple[float, float, float, float, float] | None = None,
 ) -> np.ndarray:
-    """The kernel's parameter array (layout :data:`PARAM_NAMES`); ``tau_c = 0``: no delay.
+    """The kernel's parameter array (layout :data:`PARAM_NAMES`); ``tau_c = 0``: no delay;
+    ``strength = (f_c, A, B, N, S_max)``: the deviatoric stress is bounded by
+    :func:`strength_surface` (None: no bound).
 
     Raises ValueError on values outside the law's domain (the kernel does not check).
     """
@@ -359,6 +478,8 @@ def pack_params(
         (a > 0.0, "delay a must be > 0"),
         (tau_c >= 0.0, "delay tau_c must be >= 0 (0: no delay)"),
         (0.0 < critical_damage <= 1.0, "critical_damage must be in (0, 1]"),
+        (strength is None or (len(strength) == 5 and min(strength) > 0.0),
+         "strength (f_c, A, B, N, S_max) must all be > 0"),
     )  # fmt: skip
     for ok, message in checks:
         if not ok:
@@ -367,7 +488,8 @@ def pack_params(
     mu = e / (2 * (1 + nu))
     dynamic = 1.0 if equivalent_strain == "dynamic" else 0.0
     return np.array(
-        [lam, mu, e, nu, kappa0, At, Bt, Ac, Bc, beta, dynamic, a, tau_c, critical_damage],
+        [lam, mu, e, nu, kappa0, At, Bt, Ac, Bc, beta, dynamic, a, tau_c, critical_damage,
+         *(strength or (1.0, 0.0, 0.0, 1.0, 0.0)), 0.0 if strength is None else 1.0],
         dtype=np.float64,
     )
 
@@ -378,6 +500,17 @@ class DelaySpec(_DeckSpec):
 
     a: Positive = 1.0
     tau_c: PositiveTime
+
+
+class StrengthSpec(_DeckSpec):
+    """Pressure-dependent strength surface (module docstring), normalised by ``compressive_strength``
+    f_c; the defaults are Holmquist, Johnson & Cook's (1993) for concrete."""
+
+    compressive_strength: PositivePressure
+    A: Positive = 0.79
+    B: Positive = 1.60
+    N: Positive = 0.61
+    S_max: Positive = 7.0
 
 
 class Spec(IsotropicSpec):
@@ -399,6 +532,7 @@ class Spec(IsotropicSpec):
     equivalent_strain: choice("dynamic", "mazars") = "dynamic"
     delay: DelaySpec | None = None
     critical_damage: quantity("dimensionless", gt=0.0, le=1.0) = 0.99
+    strength: StrengthSpec | None = None
 
     @model_validator(mode="wrap")
     @classmethod
@@ -436,6 +570,7 @@ def build(spec) -> Material:
     if missing:
         raise ValueError(f"mazars: {', '.join(missing)} not set (build from a validated deck spec)")
     delay = getattr(spec, "delay", None)
+    strength = getattr(spec, "strength", None)
     params = pack_params(
         young, float(spec.poisson), float(kappa0),
         float(spec.At), float(spec.Bt), float(spec.Ac), float(spec.Bc),
@@ -443,6 +578,9 @@ def build(spec) -> Material:
         a=1.0 if delay is None else float(delay.a),
         tau_c=0.0 if delay is None else float(delay.tau_c),
         critical_damage=float(spec.critical_damage),
+        strength=None if strength is None else (
+            float(strength.compressive_strength), float(strength.A), float(strength.B),
+            float(strength.N), float(strength.S_max)),
     )  # fmt: skip
     return Material(
         model="mazars",
@@ -450,9 +588,9 @@ def build(spec) -> Material:
         young=young,
         poisson=float(spec.poisson),
         params=params,
-        n_state=N_STATE,
+        n_state=N_STATE if strength is None else N_STATE_STRENGTH,
         stress=mazars_stress,
         damage_index=DAMAGE,
         dissipation_index=DISSIPATION,
-        state_names=STATE_NAMES,
+        state_names=STATE_NAMES if strength is None else STRENGTH_STATE_NAMES,
     )

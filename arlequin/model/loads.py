@@ -19,7 +19,7 @@ def build_loads(deck, zones: list[ZoneState], problems: list) -> tuple[list[Noda
     gravity: list[Gravity] = []
     for li, load in enumerate(deck.loads):
         if load.kind == "gravity":
-            gravity.append(Gravity(vector(load.gravity)))
+            gravity.append(Gravity(vector(load.gravity), tuple(zones_for(load.parts, zones)), load.history))
             continue
         picks = [(zi, selected(load.where, zones[zi])) for zi in zones_for(load.parts, zones)]
         picks = [(zi, idx) for zi, idx in picks if idx.size]

@@ -124,9 +124,12 @@ class NodalLoad:
 
 @dataclass(frozen=True)
 class Gravity:
-    """Body acceleration g (m/s^2) on every weighted mass."""
+    """Body acceleration g (m/s^2) times ``history`` on every weighted mass of the zones ``zones``
+    (indices into Model.zones)."""
 
     g: np.ndarray
+    zones: tuple[int, ...]
+    history: object
 
 
 @dataclass(frozen=True)

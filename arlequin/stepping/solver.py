@@ -152,7 +152,8 @@ class Stepper:
         self._ext_new = [np.zeros_like(z.f_ext) for z in zones]
         # a zone with no load, gravity or prescribed motion does no external work
         loaded = {ld.zone for ld in model.loads} | {p.zone for p in model.prescribed}
-        self._works = [bool(model.gravity) or zi in loaded for zi in range(len(zones))]
+        loaded |= {zi for g in model.gravity for zi in g.zones}
+        self._works = [zi in loaded for zi in range(len(zones))]
         self._visc_old = [None] * len(zones)
         # element-wise passes in parallel on large zones (the same bits as the serial ones)
         self._parallel = [z.n >= PARALLEL_MIN_POINTS for z in zones]
@@ -205,8 +206,11 @@ class Stepper:
         model = self.model
         for z in model.zones:
             z.f_ext[:] = 0.0
-            for g in model.gravity:
-                z.f_ext += z.mass[:, None] * g.g[None, :]
+        for g in model.gravity:
+            acceleration = g.g * g.history.value(t)
+            for zi in g.zones:
+                z = model.zones[zi]
+                z.f_ext += z.mass[:, None] * acceleration[None, :]
         for load in model.loads:
             z = model.zones[load.zone]
             z.f_ext[load.index] += load.share[:, None] * (load.force * load.history.value(t))[None, :]

@@ -284,7 +284,7 @@ BAD_DECKS = [
      "couplings.0.parts", "  - parts: []", "must be a list of two part names, got []"),
     ("contact_of_an_fe_part", ("loads: []", "loads: []\ncontacts:\n  - {parts: [bar_fe, bar_sph]}"),
      "contacts.0.parts", "{parts: [bar_fe, bar_sph]}",
-     'must pair one rigid part and one sph part, or sph parts (the same one twice: its self-contact), got ["fe", "sph"]'),
+     'must pair one rigid part and one sph or fe part, or sph parts (the same one twice: its self-contact), got ["fe", "sph"]'),
     ("mazars_on_an_fe_part", ("model: elastic ", "model: mazars\n    tensile_strength: 3 MPa\n"
      "    At: 1\n    Bt: 1e4\n    Ac: 1.2\n    Bc: 445 "), "parts.bar_fe.material", "material: concrete",
      "an fe part stays elastic: model mazars is only for sph parts (concrete is mazars)"),
@@ -517,8 +517,9 @@ def test_each_material_keeps_only_its_own_keys_with_their_defaults(tmp_path):
     assert settings["steel_rigid"] == {"model": "rigid", "density": 7850.0}
     assert list(settings["hsc"]) == [
         "model", "density", "young", "poisson", "tensile_strength", "kappa0", "At", "Bt", "Ac",
-        "Bc", "beta", "equivalent_strain", "delay", "critical_damage",
+        "Bc", "beta", "equivalent_strain", "delay", "critical_damage", "strength",
     ]  # fmt: skip
+    assert settings["hsc"]["strength"] is None  # off unless the deck asks for it
     bar = load_deck_text(BAR, tmp_path).effective_settings()["materials"]["concrete"]
     assert bar == {"model": "elastic", "density": 2300.0, "young": 3e10, "poisson": 0.0}
 

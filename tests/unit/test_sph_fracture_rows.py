@@ -76,6 +76,19 @@ def test_row_recomputation_after_bond_breaking_gives_the_bits_of_the_full_one_wi
     _assert_same_bits(deck, tmp_path, monkeypatch)
 
 
+def test_row_recomputation_gives_the_bits_of_the_full_one_with_a_strength_surface(tmp_path, monkeypatch):
+    """The coarse quarter slab of the first test with the Mazars strength surface: a material
+    call at dt = 0 makes no plastic flow, so recomputing only the changed rows is exact."""
+
+    def deck(_):
+        overrides = ["parts.core.spacing=3mm", "time.end=40e-6", "output.fields=null",
+                     "materials.hsc.delay.tau_c=1e-6",
+                     "materials.hsc.strength={compressive_strength: 115 MPa}"]  # fmt: skip
+        return load_deck(ROOT / "decks" / "slab_impact.yaml", overrides)
+
+    _assert_same_bits(deck, tmp_path, monkeypatch)
+
+
 def test_row_recomputation_after_bond_breaking_gives_the_bits_of_the_full_one_without_planes(
     tmp_path, monkeypatch
 ):

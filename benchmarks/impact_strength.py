@@ -1,0 +1,147 @@
+"""Why the impact does not converge, and what a strength surface does: benchmarks/impact_strength.md.
+
+Two measurements on decks/slab_impact.yaml at the three spacings of the convergence study
+(2, 1.5, 1 mm):
+
+1. **Overstress.** How far the SPH core's stresses go above a concrete strength surface during
+   the penetration: at every 10th step the 99.9th and 99th percentiles over the particles of
+   q / Y(p, D) (PK2 von Mises stress over the HJC surface at the particle's pressure and damage,
+   :func:`overstress`), and their largest values over the first 60 us (the peak of the
+   penetration is at 20-40 us). The lattice has the same extent at every spacing, so a
+   percentile is the same share of the same volume (the top 0.1 %: 216 mm^3 of the quarter
+   core). For the deck as shipped (Mazars with the delay, the paper's model) and with the
+   strength surface (a check: at most 1 there).
+2. **Strength-limited concrete.** The deck with ``materials.hsc.strength`` (the HJC surface of
+   arlequin/materials/mazars.py, f_c = 115 MPa, Holmquist, Johnson & Cook's normalised constants),
+   end time 250 us (the projectile goes deeper and stops later), against the experiment.
+
+    python benchmarks/impact_strength.py                    # about 12 min on 2 cores
+    python benchmarks/impact_strength.py --only overstress
+
+Time it on a quiet machine; the load average is printed before and after.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from impact import DECK, HEADER, ROOT, SPACINGS, row, run  # noqa: E402
+
+STRENGTH = "materials.hsc.strength={compressive_strength: 115 MPa}"
+CASES = (("deck as shipped", []), ("with the strength surface", [STRENGTH]))
+
+
+def forrestal_depth(mass: float, diameter: float, speed: float, fc: float, crh: float) -> float:
+    """Depth of penetration (m) of a rigid ogive by Forrestal et al.'s cavity-expansion model
+    (Forrestal, Altman, Cargile & Hanchak 1994, IJIE 15, 395-405): a crater region of depth 2d
+    where the force grows linearly, then the tunnel force pi a^2 (S f_c + N rho V^2), with
+    N = (8 psi - 1)/(24 psi^2) (psi = crh) and their empirical S = 82.6 f_c^-0.544 (f_c in MPa,
+    fitted on 13-97 MPa concretes). Energy balance of the crater region:
+    V1^2 = (m V^2 - 4 pi a^3 S f_c)/(m + 4 pi a^3 N rho); then
+    P = m / (2 pi a^2 rho N) ln(1 + N rho V1^2 / (S f_c)) + 4 a.
+    """
+    a, rho = diameter / 2.0, 2300.0
+    n = (8.0 * crh - 1.0) / (24.0 * crh * crh)
+    r = 82.6 * (fc / 1e6) ** -0.544 * fc
+    v1 = (mass * speed**2 - 4.0 * np.pi * a**3 * r) / (mass + 4.0 * np.pi * a**3 * n * rho)
+    return mass / (2.0 * np.pi * a * a * rho * n) * np.log(1.0 + n * rho * v1 / r) + 4.0 * a
+
+
+def overstress(overrides: list[str], end: str = "60 us") -> tuple[float, float, float, float, int]:
+    """Run the deck to ``end`` with ``overrides``; return (largest 99.9th and 99th percentiles
+    over the particles of q / Y(p, D), the time of the first (s), the wall time (s), particles).
+
+    q and p are the von Mises stress and the pressure of the PK2 stress S = F^-1 P (the stress
+    the Mazars law computes), D the particle's damage, Y the HJC surface of the strength option
+    with f_c = 115 MPa (:func:`arlequin.materials.mazars.strength_surface`): a ratio above 1 is
+    a stress the strength-limited concrete cannot carry.
+    """
+    from arlequin.deck import load_deck
+    from arlequin.materials import mazars
+    from arlequin.model.builder import build_model
+    from arlequin.stepping.solver import Observer
+    from arlequin.stepping.solver import run as run_model
+
+    t0 = time.perf_counter()
+    model = build_model(load_deck(DECK, [*overrides, f"time.end={end}", "output.fields=null"]))
+    sph = next(z.physics for z in model.zones if hasattr(z.physics, "neighbours"))
+    surface = mazars.pack_params(30e9, 0.22, 1e-3, 1.0, 1.0, 1.0, 1.0, strength=(115e6, 0.79, 1.6, 0.61, 7.0))
+    assert mazars.PARAM_NAMES[14:19] == ("fc", "strength_A", "strength_B", "strength_N", "strength_max")
+
+    class Peaks(Observer):
+        def __init__(self):
+            self.k, self.r999, self.r99, self.t = 0, 0.0, 0.0, 0.0
+
+        def sample(self, step, t, model, bal, dt):
+            self.k += 1
+            if self.k % 10:
+                return
+            S = np.linalg.solve(sph.F, sph.P)
+            S = 0.5 * (S + np.swapaxes(S, 1, 2))
+            p = -np.trace(S, axis1=1, axis2=2) / 3.0
+            dev = S + p[:, None, None] * np.eye(3)
+            q = np.sqrt(1.5 * np.einsum("nij,nij->n", dev, dev))
+            scale = 1.0 - sph.state[:, 1]
+            fc, a, b, n, smax = surface[14:19]  # strength_surface, vectorised
+            y = fc * np.minimum(smax, a * scale + b * np.maximum(p / fc, 0.0) ** n)
+            ratio = q / y
+            r999, r99 = np.percentile(ratio, 99.9), np.percentile(ratio, 99.0)
+            if r999 > self.r999:
+                self.r999, self.t = r999, t
+            self.r99 = max(self.r99, r99)
+
+    obs = Peaks()
+    run_model(model, obs)
+    return obs.r999, obs.r99, obs.t, time.perf_counter() - t0, sph.n_particles
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--only", nargs="*", choices=("overstress", "strength"), default=None)
+    ap.add_argument("-o", "--output", default=str(ROOT / "benchmarks" / "impact_strength.md"))
+    args = ap.parse_args(argv)
+    only = set(args.only or ("overstress", "strength"))
+    os.environ.setdefault("NUMBA_NUM_THREADS", "2")
+    load0 = os.getloadavg()
+    lines = ["# Overstress and the strength surface (the impact of Table 3)", "",
+             f"`python benchmarks/impact_strength.py {' '.join(sys.argv[1:])}`; load average before "
+             f"{load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}, NUMBA_NUM_THREADS="
+             f"{os.environ['NUMBA_NUM_THREADS']}.", ""]
+    if "overstress" in only:
+        lines += ["## Overstress: the core's stresses against the concrete's strength surface (first 60 us)",
+                  "", "| case | spacing | particles | q / Y, 99.9th percentile, peak | at (us) "
+                  "| q / Y, 99th percentile, peak | wall (s) |", "|---|---|---|---|---|---|---|"]
+        for label, ov in CASES:
+            for sp in SPACINGS:
+                r999, r99, t, wall, n = overstress([f"parts.core.spacing={sp}", *ov])
+                lines.append(f"| {label} | {sp} | {n} | {r999:.2f} | {t * 1e6:.1f} | {r99:.2f} | {wall:.0f} |")
+                print(lines[-1], flush=True)
+        lines.append("")
+    for crh in (2.0, 3.0):
+        x = forrestal_depth(0.015, 0.0126, 664.0, 115e6, crh)
+        lines.append(f"- Forrestal et al. (1994) cavity-expansion formula, crh {crh:g}: depth of penetration "
+                     f"{1e3 * x:.1f} mm ({100 * (x / 31.75e-3 - 1):+.1f} % vs the experiment)")
+    lines.append("")
+    if "strength" in only:
+        lines += ["## Strength-limited concrete against the experiment (end 250 us)", "", HEADER]
+        for sp in SPACINGS:
+            s = run([f"parts.core.spacing={sp}", STRENGTH, "time.end=250 us"])
+            lines.append(row(f"strength surface, spacing {sp}", s))
+            print(lines[-1], flush=True)
+        lines.append("")
+    load1 = os.getloadavg()
+    lines.append(f"Load average after: {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f}.")
+    Path(args.output).write_text("\n".join(lines) + "\n")
+    print(f"wrote {args.output}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
