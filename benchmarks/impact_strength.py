@@ -13,10 +13,12 @@ Two measurements on decks/slab_impact.yaml at the three spacings of the converge
    strength surface (a check: at most 1 there).
 2. **Strength-limited concrete.** The deck with ``materials.hsc.strength`` (the HJC surface of
    arlequin/materials/mazars.py, f_c = 115 MPa, Holmquist, Johnson & Cook's normalised constants),
-   end time 250 us (the projectile goes deeper and stops later), against the experiment.
+   end time 250 us (the projectile goes deeper and stops later), against the experiment, at
+   the three spacings and, at 2 mm, with each constant of the surface moved on its own.
 
     python benchmarks/impact_strength.py                    # about 12 min on 2 cores
     python benchmarks/impact_strength.py --only overstress
+    python benchmarks/impact_strength.py --only surface -o /tmp/surface.md
 
 Time it on a quiet machine; the load average is printed before and after.
 """
@@ -35,6 +37,17 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from impact import DECK, HEADER, ROOT, SPACINGS, row, run  # noqa: E402
 
 STRENGTH = "materials.hsc.strength={compressive_strength: 115 MPa}"
+#: (label, surface keys) of the sensitivity to the surface's constants (2 mm): HJC's constants are
+#: fitted on a 48 MPa concrete; each row moves one of them
+SURFACES = [
+    ("HJC constants (A 0.79, B 1.60, N 0.61, S_max 7)", ""),
+    ("A 0.4", ", A: 0.4"),
+    ("B 1.2", ", B: 1.2"),
+    ("B 2.0", ", B: 2.0"),
+    ("N 0.8", ", N: 0.8"),
+    ("S_max 4", ", S_max: 4.0"),
+    ("S_max 14", ", S_max: 14.0"),
+]
 CASES = (("deck as shipped", []), ("with the strength surface", [STRENGTH]))
 
 
@@ -104,10 +117,10 @@ def overstress(overrides: list[str], end: str = "60 us") -> tuple[float, float, 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--only", nargs="*", choices=("overstress", "strength"), default=None)
+    ap.add_argument("--only", nargs="*", choices=("overstress", "strength", "surface"), default=None)
     ap.add_argument("-o", "--output", default=str(ROOT / "benchmarks" / "impact_strength.md"))
     args = ap.parse_args(argv)
-    only = set(args.only or ("overstress", "strength"))
+    only = set(args.only or ("overstress", "strength", "surface"))
     os.environ.setdefault("NUMBA_NUM_THREADS", "2")
     load0 = os.getloadavg()
     lines = ["# Overstress and the strength surface (the impact of Table 3)", "",
@@ -134,6 +147,14 @@ def main(argv=None) -> int:
         for sp in SPACINGS:
             s = run([f"parts.core.spacing={sp}", STRENGTH, "time.end=250 us"])
             lines.append(row(f"strength surface, spacing {sp}", s))
+            print(lines[-1], flush=True)
+        lines.append("")
+    if "surface" in only:
+        lines += ["## Sensitivity to the surface's constants (2 mm, end 250 us)", "", HEADER]
+        for label, keys in SURFACES:
+            ov = f"materials.hsc.strength={{compressive_strength: 115 MPa{keys}}}"
+            s = run(["parts.core.spacing=2 mm", ov, "time.end=250 us"])
+            lines.append(row(label, s))
             print(lines[-1], flush=True)
         lines.append("")
     load1 = os.getloadavg()

@@ -103,9 +103,20 @@ def _scaled(number: Decimal, factor: Decimal, value: object) -> float:
     return _check_finite(x, value)
 
 
+def _decimal_factor(x: float) -> Decimal:
+    """The decimal a float conversion factor stands for. A quotient of exact factors carries a
+    float error (g/cm^3: 1e-3 / 1e-6 is 999.9999999999999): when the factor rounded to 15
+    significant digits is a decimal of at most 12 (1000), it is that decimal; otherwise (km/h:
+    0.2777777777777778) the float's shortest repr, as before."""
+    short = Decimal(format(x, ".15g")).normalize()
+    if len(short.as_tuple().digits) <= 12:
+        return short
+    return Decimal(repr(x))
+
+
 def _factor(unit, target) -> Decimal:
-    # pint gives the factor as a float; its shortest repr is the decimal factor (1e-3 for mm).
-    return Decimal(repr(float(ureg.Quantity(1.0, unit).to(target).magnitude)))
+    # pint gives the factor as a float; its decimal is the exact factor (1e-3 for mm)
+    return _decimal_factor(float(ureg.Quantity(1.0, unit).to(target).magnitude))
 
 
 def _check_finite(x: float, value: object) -> float:
@@ -185,5 +196,5 @@ def to_si_any(value: object) -> tuple[float, str | None]:
         if unit.dimensionality == target.dimensionality:
             return _scaled(number, _factor(unit, target), value), name
     base = ureg.Quantity(1.0, unit).to_base_units()
-    factor = Decimal(repr(float(base.magnitude)))
+    factor = _decimal_factor(float(base.magnitude))
     return _scaled(number, factor, value), None

@@ -81,11 +81,13 @@ def test_run_puts_the_previous_signal_handlers_back(tmp_path):
         pass
 
     before = signal.signal(signal.SIGTERM, mine)
+    # whatever SIGINT had (Python's default_int_handler, or SIG_IGN in a shell's background job)
+    sigint = signal.getsignal(signal.SIGINT)
     try:
         deck = load_deck(DECKS / "bar_fe.yaml", ["time.end=1e-6", "output.fields=null"])
         run_deck(deck, tmp_path / "out", quiet=True)
         assert signal.getsignal(signal.SIGTERM) is mine
-        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        assert signal.getsignal(signal.SIGINT) is sigint
     finally:
         signal.signal(signal.SIGTERM, before)
 

@@ -26,6 +26,13 @@ from arlequin.deck.units import is_quantity_text, to_si, to_si_any
         ("-3000 N", "force", -3000.0),
         ("2 J", "energy", 2.0),
         ("150.5mm", "length", 0.1505),
+        # quotients of prefixed units: pint's float factor (999.9999999999999 for g/cm^3) is
+        # taken as the decimal it stands for
+        ("7.85 g/cm^3", "density", 7850.0),
+        ("2.3 g/cm^3", "density", 2300.0),
+        ("1 mm/us", "velocity", 1000.0),
+        ("200 km/h", "velocity", 200.0 / 3.6),
+        ("1 in", "length", 0.0254),
     ],
 )
 def test_unit_string_converts_to_the_same_float_as_the_si_literal(text, dimension, expected):
