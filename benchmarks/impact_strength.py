@@ -14,7 +14,8 @@ Two measurements on decks/slab_impact.yaml at the three spacings of the converge
 2. **Strength-limited concrete.** The deck with ``materials.hsc.strength`` (the HJC surface of
    arlequin/materials/mazars.py, f_c = 115 MPa, Holmquist, Johnson & Cook's normalised constants),
    end time 250 us (the projectile goes deeper and stops later), against the experiment, at
-   the three spacings and, at 2 mm, with each constant of the surface moved on its own.
+   the three spacings and, at 2 mm, with each constant of the surface moved on its own, then the
+   unknowns that dominate benchmarks/impact.md (tau_c, critical damage, hourglass).
 
     python benchmarks/impact_strength.py                    # about 12 min on 2 cores
     python benchmarks/impact_strength.py --only overstress
@@ -47,6 +48,13 @@ SURFACES = [
     ("N 0.8", ", N: 0.8"),
     ("S_max 4", ", S_max: 4.0"),
     ("S_max 14", ", S_max: 14.0"),
+]
+#: (label, overrides) of the other unknowns of benchmarks/impact.md, moved with the surface on
+OTHERS = [
+    ("tau_c 4 us", ["materials.hsc.delay.tau_c=4 us"]),
+    ("tau_c 16 us", ["materials.hsc.delay.tau_c=16 us"]),
+    ("critical damage 0.95", ["materials.hsc.critical_damage=0.95"]),
+    ("hourglass 0.3", ["parts.core.hourglass=0.3"]),
 ]
 CASES = (("deck as shipped", []), ("with the strength surface", [STRENGTH]))
 
@@ -150,11 +158,15 @@ def main(argv=None) -> int:
             print(lines[-1], flush=True)
         lines.append("")
     if "surface" in only:
-        lines += ["## Sensitivity to the surface's constants (2 mm, end 250 us)", "", HEADER]
+        lines += ["## Sensitivity to the surface's constants and the other unknowns (2 mm, end 250 us)", "", HEADER]
         for label, keys in SURFACES:
             ov = f"materials.hsc.strength={{compressive_strength: 115 MPa{keys}}}"
             s = run(["parts.core.spacing=2 mm", ov, "time.end=250 us"])
             lines.append(row(label, s))
+            print(lines[-1], flush=True)
+        for label, ov in OTHERS:
+            s = run(["parts.core.spacing=2 mm", STRENGTH, "time.end=250 us", *ov])
+            lines.append(row(f"HJC surface, {label}", s))
             print(lines[-1], flush=True)
         lines.append("")
     load1 = os.getloadavg()
