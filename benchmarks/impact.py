@@ -129,6 +129,22 @@ HEADER = ("| run | DOP (mm) | vs exp. | crater dia. (mm) | vs exp. | residual v 
           "|---|---|---|---|---|---|---|---|")
 
 
+def run_rows(lines: list[str], cases, make_row=None) -> None:
+    """Run each (label, overrides) of ``cases``, append its table row to ``lines`` and print it."""
+    for label, ov in cases:
+        lines.append((make_row or row)(label, run(ov)))
+        print(lines[-1], flush=True)
+
+
+def finish(lines: list[str], output: str) -> int:
+    """Append the load average after the runs, write ``lines`` to ``output``; exit status 0."""
+    load1 = os.getloadavg()
+    lines.append(f"Load average after: {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f}.")
+    Path(output).write_text("\n".join(lines) + "\n")
+    print(f"wrote {output}")
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--only", nargs="*", choices=("convergence", "sensitivity", "stability"), default=None)
@@ -152,32 +168,19 @@ def main(argv=None) -> int:
     lines.append("")
     if "convergence" in only:
         lines += ["## Convergence (the deck as shipped, three spacings)", "", HEADER]
-        for sp in SPACINGS:
-            s = run([f"parts.core.spacing={sp}"])
-            lines.append(row(f"spacing {sp}", s))
-            print(lines[-1], flush=True)
+        run_rows(lines, [(f"spacing {sp}", [f"parts.core.spacing={sp}"]) for sp in SPACINGS])
         lines.append("")
     if "sensitivity" in only:
         lines += [f"## Sensitivity (spacing {args.spacing}; one unknown moved at a time)", "", HEADER]
-        for label, ov in SENSITIVITY:
-            s = run([f"parts.core.spacing={args.spacing}", *ov])
-            lines.append(row(label, s))
-            print(lines[-1], flush=True)
+        run_rows(lines, [(label, [f"parts.core.spacing={args.spacing}", *ov]) for label, ov in SENSITIVITY])
         lines.append("")
     if "stability" in only:
         lines += ["## Stability at the extremes (speed, safety; the spacings are the convergence rows)", "",
                   "| run | finished | how it ended | steps | dt min/max (s) | energy error / peak kinetic "
                   "| DOP (mm) | NaN/inf in a CSV | wall (s) |", "|---|---|---|---|---|---|---|---|---|"]
-        for label, ov in STABILITY:
-            s = run(ov)
-            lines.append(stability_row(label, s))
-            print(lines[-1], flush=True)
+        run_rows(lines, STABILITY, stability_row)
         lines.append("")
-    load1 = os.getloadavg()
-    lines.append(f"Load average after: {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f}.")
-    Path(args.output).write_text("\n".join(lines) + "\n")
-    print(f"wrote {args.output}")
-    return 0
+    return finish(lines, args.output)
 
 
 if __name__ == "__main__":

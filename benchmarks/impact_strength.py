@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from impact import DECK, HEADER, ROOT, SPACINGS, row, run  # noqa: E402
+from impact import DECK, HEADER, ROOT, SPACINGS, finish, run_rows  # noqa: E402
 
 STRENGTH = "materials.hsc.strength={compressive_strength: 115 MPa}"
 #: (label, surface keys) of the sensitivity to the surface's constants (2 mm): HJC's constants are
@@ -152,28 +152,17 @@ def main(argv=None) -> int:
     lines.append("")
     if "strength" in only:
         lines += ["## Strength-limited concrete against the experiment (end 250 us)", "", HEADER]
-        for sp in SPACINGS:
-            s = run([f"parts.core.spacing={sp}", STRENGTH, "time.end=250 us"])
-            lines.append(row(f"strength surface, spacing {sp}", s))
-            print(lines[-1], flush=True)
+        run_rows(lines, [(f"strength surface, spacing {sp}", [f"parts.core.spacing={sp}", STRENGTH, "time.end=250 us"])
+                         for sp in SPACINGS])
         lines.append("")
     if "surface" in only:
         lines += ["## Sensitivity to the surface's constants and the other unknowns (2 mm, end 250 us)", "", HEADER]
-        for label, keys in SURFACES:
-            ov = f"materials.hsc.strength={{compressive_strength: 115 MPa{keys}}}"
-            s = run(["parts.core.spacing=2 mm", ov, "time.end=250 us"])
-            lines.append(row(label, s))
-            print(lines[-1], flush=True)
-        for label, ov in OTHERS:
-            s = run(["parts.core.spacing=2 mm", STRENGTH, "time.end=250 us", *ov])
-            lines.append(row(f"HJC surface, {label}", s))
-            print(lines[-1], flush=True)
+        at_2mm = ["parts.core.spacing=2 mm", "time.end=250 us"]
+        run_rows(lines, [(label, [*at_2mm, f"materials.hsc.strength={{compressive_strength: 115 MPa{keys}}}"])
+                         for label, keys in SURFACES])
+        run_rows(lines, [(f"HJC surface, {label}", [*at_2mm, STRENGTH, *ov]) for label, ov in OTHERS])
         lines.append("")
-    load1 = os.getloadavg()
-    lines.append(f"Load average after: {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f}.")
-    Path(args.output).write_text("\n".join(lines) + "\n")
-    print(f"wrote {args.output}")
-    return 0
+    return finish(lines, args.output)
 
 
 if __name__ == "__main__":

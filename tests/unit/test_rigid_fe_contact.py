@@ -12,29 +12,20 @@ import numpy as np
 
 from arlequin.stepping.solver import Observer
 from tests.unit.impact_scene import run_observed
+from tests.unit.test_rigid_contact import BALL
 
-BALL_ON_FE = """
-materials:
-  soft: {model: elastic, density: 2300, young: 30 MPa, poisson: 0.2}
-  steel: {model: rigid, density: 7850}
-parts:
-  ball:
-    kind: rigid
-    material: steel
-    shape: {sphere: {radius: 2 mm}}
-    tip: [0, 0, "10.6 mm"]
-    velocity: [0, 0, -1]
-  block:
-    kind: fe
+#: the SPH block of BALL replaced by an FE block of the same size, 1 mm hexahedra
+BALL_ON_FE = BALL.replace(
+    """    kind: sph
+    material: soft
+    region: {box: {min: ["-5 mm", "-5 mm", "0 mm"], max: ["5 mm", "5 mm", "10 mm"]}}
+    spacing: 1 mm
+    viscosity: {linear: 0, quadratic: 0}   # a purely elastic (conservative) impact
+""", """    kind: fe
     material: soft
     mesh: {box: {min: ["-5 mm", "-5 mm", "0 mm"], max: ["5 mm", "5 mm", "10 mm"], cells: [10, 10, 10]}}
     element: hex8_full
-contacts:
-  - {parts: [ball, block]}
-time: {end: 3 ms, safety: 0.9}
-output:
-  fields: null
-"""
+""")
 
 
 class _Rows(Observer):
@@ -47,6 +38,7 @@ class _Rows(Observer):
 
 
 def test_a_rigid_ball_bounces_off_an_fe_block_with_exact_momentum_and_a_closed_balance(tmp_path):
+    assert "kind: fe" in BALL_ON_FE and "kind: sph" not in BALL_ON_FE
     model, r = run_observed(_Rows(), BALL_ON_FE, tmp_path)
     assert model.contacts[0].target == 1 and model.zones[1].kind == "fe"
     p0 = model.zones[0].mass[0] * -1.0
