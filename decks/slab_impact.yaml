@@ -4,6 +4,12 @@ title: 15 g ogive at 664 m/s into a high-strength concrete slab (paper Table 3),
 # concrete slab; experiment (mean of 2 tests): depth of penetration 31.75 mm, front-face crater
 # diameter 63.5 mm (../shared/reference/paper_tables.yaml, table3_slab_impact).
 #
+# What it gives (benchmarks/impact.md, benchmarks/impact_strength.md): at the default 2 mm a
+# depth of penetration of 28.7 mm and a crater of 61.9 mm, within 10 % of the experiment, but
+# not a converged answer. At 1.5 and 1 mm it gives 24.0 and 21.5 mm, and the resistance comes
+# from stresses far above any strength surface of concrete. With `strength` (a bound on them)
+# the depth converges at 46-50 mm. Read the 2 mm agreement with that in mind.
+#
 # The choices this deck makes, each with its reason (benchmarks/impact.md measures what each
 # one does to the answer):
 #
