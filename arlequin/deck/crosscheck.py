@@ -116,13 +116,25 @@ def _check_part_materials(src: _Quiet, materials: dict, parts: dict, kinds: dict
                 f"model rigid is only for rigid parts ({name} is {kind})",
                 material,
             )
-        if kind == "fe" and model == "mazars":
+        if kind == "fe" and isinstance(model, str) and "fe" not in _part_kinds(model):
             # METHOD.md section 6: the FE zone never damages; damage belongs in the SPH zone
             src.add(
                 ("parts", name, "material"),
-                f"an fe part stays elastic: model mazars is only for sph parts ({material} is mazars)",
+                f"an fe part stays elastic: model {model} is only for sph parts ({material} is {model})",
                 material,
             )
+
+
+def _part_kinds(model: str) -> tuple[str, ...]:
+    """The part kinds a material model may be used by: its module's ``PART_KINDS`` (a damaging
+    model declares ``("sph",)``), by default fe and sph; () for a model not in the registry (the
+    schema reports that one)."""
+    from arlequin.materials import MATERIALS
+
+    module = MATERIALS.get(model)
+    if module is None:
+        return ("fe", "sph", "rigid")
+    return tuple(getattr(module, "PART_KINDS", ("fe", "sph")))
 
 
 def _check_section_parts(src: _Quiet, data: dict, parts: dict, kinds: dict) -> None:

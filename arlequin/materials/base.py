@@ -18,6 +18,8 @@ A material module (one per deck ``model:``, listed in :data:`arlequin.materials.
 defines ``Spec``, its deck keys (a frozen :class:`arlequin.deck.types.MaterialSpec` subclass with
 ``model: Literal["<name>"]``, e.g. :class:`IsotropicSpec` plus keys), and ``build(spec) ->
 Material``. ``build`` reads the spec by attribute only, so any object with those attributes does.
+A module may declare ``PART_KINDS``, the part kinds that may use it (default ``("fe", "sph")``;
+a damaging model declares ``("sph",)``: the deck check refuses it on an fe part, with the line).
 """
 
 from __future__ import annotations

@@ -107,6 +107,9 @@ from arlequin.deck.types import Spec as _DeckSpec
 from arlequin.materials.base import IsotropicSpec, Material
 from arlequin.materials.elastic import green_lagrange
 
+#: The part kinds that may use the model (arlequin/deck/crosscheck.py): damage belongs in the SPH
+#: zone, the FE zone stays elastic (METHOD.md section 6).
+PART_KINDS = ("sph",)
 #: Columns of the history array.
 KAPPA, DAMAGE, STATIC_DAMAGE, DISSIPATION, PSI_ELASTIC = 0, 1, 2, 3, 4
 N_STATE = 5
