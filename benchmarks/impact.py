@@ -136,6 +136,17 @@ def run_rows(lines: list[str], cases, make_row=None) -> None:
         print(lines[-1], flush=True)
 
 
+def preamble(title: str, script: str) -> list[str]:
+    """The title and the command line with the load average before the runs (NUMBA_NUM_THREADS
+    defaults to 2)."""
+    os.environ.setdefault("NUMBA_NUM_THREADS", "2")
+    load0 = os.getloadavg()
+    return [f"# {title}", "",
+            f"`python benchmarks/{script} {' '.join(sys.argv[1:])}`; load average before "
+            f"{load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}, NUMBA_NUM_THREADS="
+            f"{os.environ['NUMBA_NUM_THREADS']}.", ""]
+
+
 def finish(lines: list[str], output: str) -> int:
     """Append the load average after the runs, write ``lines`` to ``output``; exit status 0."""
     load1 = os.getloadavg()
@@ -152,12 +163,7 @@ def main(argv=None) -> int:
     ap.add_argument("-o", "--output", default=str(ROOT / "benchmarks" / "impact.md"))
     args = ap.parse_args(argv)
     only = set(args.only or ("convergence", "sensitivity", "stability"))
-    os.environ.setdefault("NUMBA_NUM_THREADS", "2")
-    load0 = os.getloadavg()
-    lines = ["# The impact of Table 3 against the experiment", "",
-             f"`python benchmarks/impact.py {' '.join(sys.argv[1:])}`; load average before "
-             f"{load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}, NUMBA_NUM_THREADS="
-             f"{os.environ['NUMBA_NUM_THREADS']}.", "",
+    lines = [*preamble("The impact of Table 3 against the experiment", "impact.py"),
              "Experiment (Zhang et al. 2005, mean of 2 tests): depth of penetration 31.75 mm, "
              "front-face crater diameter 63.5 mm. The paper's simulation: 33.0 mm (+3.9 %), 61.6 mm "
              "(-3.0 %).", ""]

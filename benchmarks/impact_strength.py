@@ -27,7 +27,6 @@ Time it on a quiet machine; the load average is printed before and after.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 from pathlib import Path
@@ -35,9 +34,11 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from impact import DECK, HEADER, ROOT, SPACINGS, finish, run_rows  # noqa: E402
+from impact import DECK, HEADER, ROOT, SPACINGS, finish, preamble, run_rows  # noqa: E402
 
 STRENGTH = "materials.hsc.strength={compressive_strength: 115 MPa}"
+#: the surface STRENGTH gives (f_c, A, B, N, S_max: the deck key's HJC defaults), for the ratio q / Y
+HJC_SURFACE = (115e6, 0.79, 1.60, 0.61, 7.0)
 #: (label, surface keys) of the sensitivity to the surface's constants (2 mm): HJC's constants are
 #: fitted on a 48 MPa concrete; each row moves one of them
 SURFACES = [
@@ -85,7 +86,6 @@ def overstress(overrides: list[str], end: str = "60 us") -> tuple[float, float, 
     a stress the strength-limited concrete cannot carry.
     """
     from arlequin.deck import load_deck
-    from arlequin.materials import mazars
     from arlequin.model.builder import build_model
     from arlequin.stepping.solver import Observer
     from arlequin.stepping.solver import run as run_model
@@ -93,8 +93,6 @@ def overstress(overrides: list[str], end: str = "60 us") -> tuple[float, float, 
     t0 = time.perf_counter()
     model = build_model(load_deck(DECK, [*overrides, f"time.end={end}", "output.fields=null"]))
     sph = next(z.physics for z in model.zones if hasattr(z.physics, "neighbours"))
-    surface = mazars.pack_params(30e9, 0.22, 1e-3, 1.0, 1.0, 1.0, 1.0, strength=(115e6, 0.79, 1.6, 0.61, 7.0))
-    assert mazars.PARAM_NAMES[14:19] == ("fc", "strength_A", "strength_B", "strength_N", "strength_max")
 
     class Peaks(Observer):
         def __init__(self):
@@ -110,7 +108,7 @@ def overstress(overrides: list[str], end: str = "60 us") -> tuple[float, float, 
             dev = S + p[:, None, None] * np.eye(3)
             q = np.sqrt(1.5 * np.einsum("nij,nij->n", dev, dev))
             scale = 1.0 - sph.state[:, 1]
-            fc, a, b, n, smax = surface[14:19]  # strength_surface, vectorised
+            fc, a, b, n, smax = HJC_SURFACE  # mazars.strength_surface over all particles at once
             y = fc * np.minimum(smax, a * scale + b * np.maximum(p / fc, 0.0) ** n)
             ratio = q / y
             r999, r99 = np.percentile(ratio, 99.9), np.percentile(ratio, 99.0)
@@ -129,12 +127,7 @@ def main(argv=None) -> int:
     ap.add_argument("-o", "--output", default=str(ROOT / "benchmarks" / "impact_strength.md"))
     args = ap.parse_args(argv)
     only = set(args.only or ("overstress", "strength", "surface"))
-    os.environ.setdefault("NUMBA_NUM_THREADS", "2")
-    load0 = os.getloadavg()
-    lines = ["# Overstress and the strength surface (the impact of Table 3)", "",
-             f"`python benchmarks/impact_strength.py {' '.join(sys.argv[1:])}`; load average before "
-             f"{load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}, NUMBA_NUM_THREADS="
-             f"{os.environ['NUMBA_NUM_THREADS']}.", ""]
+    lines = preamble("Overstress and the strength surface (the impact of Table 3)", "impact_strength.py")
     if "overstress" in only:
         lines += ["## Overstress: the core's stresses against the concrete's strength surface (first 60 us)",
                   "", "| case | spacing | particles | q / Y, 99.9th percentile, peak | at (us) "
