@@ -28,6 +28,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
+from arlequin.materials import hjc as H
 from arlequin.materials import mazars as M
 from arlequin.materials.elastic import elastic_stress, green_lagrange, svk_point
 
@@ -136,6 +137,8 @@ KERNELS = {
     "mazars": (M.mazars_stress, PARAMS, M.N_STATE),
     "mazars_jacobi": (mazars_stress_jacobi, PARAMS, M.N_STATE),
     "elastic": (elastic_stress, PARAMS[:2].copy(), 0),
+    # the impact concrete's f_c and T, HJC 1993's other constants
+    "hjc": (H.hjc_stress, H.pack_params(YOUNG, NU, 115e6, 19.3e6), H.N_STATE),
 }
 
 

@@ -24,8 +24,10 @@ points (eigenvalues in closed form, :func:`arlequin.materials.mazars.sym3_eigenv
 per point on 2 threads, 0.12-0.19 x the FE zone's own force evaluation; on decks/slab_impact.yaml
 (14409 one-point elements) 0.13 ms per check against 75-170 ms per step (0.1-0.2 %).
 
-Only a material with a damage threshold has a guard (today Mazars: kappa0 and the equivalent
-strain in its packed parameters, :data:`arlequin.materials.mazars.PARAM_NAMES`).
+Only a material with a damage threshold has a guard: Mazars (kappa0 and the equivalent strain in
+its packed parameters, :data:`arlequin.materials.mazars.PARAM_NAMES`), or a material module that
+measures its own onset (``onset_ratios``, ``ONSET``: HJC's max(q / Y(P, 0), P / P_crush, -P / T)
+of an elastic point, arlequin/materials/hjc.py; its warning names that ratio).
 """
 
 from __future__ import annotations
@@ -70,6 +72,19 @@ def damage_threshold(material) -> tuple[float, float, bool] | None:
     return float(p[_KAPPA0]), float(p[_NU]), bool(p[_DYNAMIC] > 0.5)
 
 
+def onset_rule(material):
+    """(kernel, label) of a material module that measures its own onset of damage, else None:
+    ``onset_ratios(F, params, out)`` puts 1 at the threshold (out (nq,) -), ``ONSET`` names it
+    (arlequin/materials/hjc.py)."""
+    from arlequin.materials import MATERIALS
+
+    module = MATERIALS.get(material.model)
+    kernel = getattr(module, "onset_ratios", None)
+    if kernel is None:
+        return None
+    return kernel, module.ONSET
+
+
 class GuardStop(Instability):
     """A guard stopped the run (``fe_damage: stop``); handled as an :class:`Instability`
     (the files are written, exit status 3)."""
@@ -95,6 +110,9 @@ class FEDamageGuard:
     dynamic: bool
     every: int = 1
     log: Callable[[str], None] | None = None
+    #: a material that measures its own onset (:func:`onset_rule`): its kernel, params and label;
+    #: None: the Mazars equivalent strain over kappa0
+    onset: tuple | None = None
     fired: bool = False
     message: str | None = None
     _eps: np.ndarray = field(default=None, repr=False)
@@ -108,9 +126,15 @@ class FEDamageGuard:
         """At the top of ``step`` (t = t^n, F of u^n): act the first time eps~ > kappa0."""
         if self.fired or step % (model.substeps * self.every) != 0:
             return
-        equivalent_strains(self.fe.F, self.nu, self.dynamic, self._eps)
+        if self.onset is None:
+            equivalent_strains(self.fe.F, self.nu, self.dynamic, self._eps)
+            what, scale = "equivalent strain / kappa0", self.kappa0
+        else:
+            kernel, params, what = self.onset
+            kernel(self.fe.F, params, self._eps)
+            scale = 1.0
         q = int(np.argmax(self._eps))
-        ratio = float(self._eps[q]) / self.kappa0
+        ratio = float(self._eps[q]) / scale
         if not ratio > 1.0:
             return
         self.fired = True
@@ -123,7 +147,7 @@ class FEDamageGuard:
             f"coupled SPH material {self.material}: element {e}"
             + (f" (point {k})" if nq > 1 else "")
             + f" at X = [{where[0]:.6g}, {where[1]:.6g}, {where[2]:.6g}] m, t = {t:.6g} s, "
-            f"equivalent strain / kappa0 = {ratio:.4g}; the FE zone stays elastic: the SPH zone was "
+            f"{what} = {ratio:.4g}; the FE zone stays elastic: the SPH zone was "
             "drawn too small")
         model.warnings.append(self.message)
         if self.mode == "stop":
@@ -168,11 +192,17 @@ def build_guards(deck, zones, overlaps) -> list[FEDamageGuard]:
     for ov in overlaps:
         mode = ov.spec.fe_damage
         zf, zs = zones[index[ov.fe]], zones[index[ov.sph]]
-        threshold = damage_threshold(zs.physics.material)
+        sph_material = zs.physics.material
+        threshold = damage_threshold(sph_material)
+        rule = onset_rule(sph_material)
         material = deck.parts[ov.sph].material
-        if mode == "off" or threshold is None or (ov.fe, material) in seen:
+        if mode == "off" or (threshold is None and rule is None) or (ov.fe, material) in seen:
             continue
         seen.add((ov.fe, material))
-        kappa0, nu, dynamic = threshold
-        out.append(FEDamageGuard(ov.label, index[ov.fe], zf.physics, material, mode, kappa0, nu, dynamic))
+        if threshold is not None:
+            kappa0, nu, dynamic = threshold
+            out.append(FEDamageGuard(ov.label, index[ov.fe], zf.physics, material, mode, kappa0, nu, dynamic))
+        else:
+            out.append(FEDamageGuard(ov.label, index[ov.fe], zf.physics, material, mode, 1.0, 0.0, False,
+                                     onset=(rule[0], sph_material.params, rule[1])))
     return out

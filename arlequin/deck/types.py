@@ -129,6 +129,7 @@ RANGES = MappingProxyType(
         "acceleration": (1e15, 0.0, "m/s^2", "1e15 m/s^2 at most"),
         "force": (1e15, 0.0, "N", "1e15 N at most"),
         "energy": (1e18, 0.0, "J", "1e18 J at most"),
+        "strain_rate": (1e12, 1e-12, "1/s", "1e12 /s at most"),
     }
 )
 

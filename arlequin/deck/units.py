@@ -45,6 +45,7 @@ DIMENSIONS = MappingProxyType(
         "acceleration": ("m/s^2", "an acceleration"),
         "force": ("N", "a force"),
         "energy": ("J", "an energy"),
+        "strain_rate": ("1/s", "a strain rate"),
     }
 )
 

@@ -7,13 +7,14 @@ builds the discriminated union of the materials from this mapping
 here.
 """
 
-from arlequin.materials import elastic, mazars, neo_hookean, rigid
+from arlequin.materials import elastic, hjc, mazars, neo_hookean, rigid
 from arlequin.materials.base import Material
 
 MATERIALS = {
     "elastic": elastic,
     "neo_hookean": neo_hookean,
     "mazars": mazars,
+    "hjc": hjc,
     "rigid": rigid,
 }
 

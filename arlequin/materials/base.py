@@ -67,6 +67,9 @@ class Material:
     state_names : tuple of str
         Name of each column of ``state`` (``n_state`` of them; the column headers of
         ``arlequin point``), or empty for a history-free model.
+    bulk_modulus_max : float
+        Stiffest bulk modulus the model reaches (Pa), for wave speeds and stable steps; 0: the
+        elastic one, E / (3 (1 - 2 nu)) (a compacting model's locked modulus is larger).
     """
 
     model: str
@@ -79,6 +82,7 @@ class Material:
     damage_index: int = -1
     dissipation_index: int = -1
     state_names: tuple[str, ...] = ()
+    bulk_modulus_max: float = 0.0
 
     def __post_init__(self):
         if len(self.state_names) != self.n_state:
@@ -93,10 +97,29 @@ class Material:
         return e * nu / ((1 + nu) * (1 - 2 * nu)), e / (2 * (1 + nu))
 
     @property
-    def dilatational_wave_speed(self) -> float:
-        """c_d = sqrt((lambda + 2 mu) / rho0), m/s."""
+    def wave_bulk_modulus(self) -> float:
+        """K = max(E / (3 (1 - 2 nu)), bulk_modulus_max) (Pa): the bulk modulus of wave speeds."""
         lam, mu = self.lame
-        return float(np.sqrt((lam + 2 * mu) / self.density))
+        return max(lam + 2.0 * mu / 3.0, self.bulk_modulus_max)
+
+    @property
+    def dilatational_wave_speed(self) -> float:
+        """c_d = sqrt((K + 4 mu / 3) / rho0) (m/s), K = :attr:`wave_bulk_modulus`: sqrt((lambda +
+        2 mu) / rho0) for an elastic model."""
+        lam, mu = self.lame
+        if self.bulk_modulus_max <= lam + 2.0 * mu / 3.0:
+            return float(np.sqrt((lam + 2 * mu) / self.density))
+        return float(np.sqrt((self.bulk_modulus_max + 4.0 * mu / 3.0) / self.density))
+
+    @property
+    def wave_poisson(self) -> float:
+        """Poisson ratio of (K, mu), K = :attr:`wave_bulk_modulus` (-): the lattice spectrum of the
+        stable step is measured with it; ``poisson`` for an elastic model."""
+        lam, mu = self.lame
+        k = self.wave_bulk_modulus
+        if k <= lam + 2.0 * mu / 3.0:
+            return self.poisson
+        return float((3.0 * k - 2.0 * mu) / (2.0 * (3.0 * k + mu)))
 
     def initial_state(self, n_points: int) -> np.ndarray:
         """History array (n_points, n_state) at t = 0."""

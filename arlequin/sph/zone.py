@@ -508,7 +508,7 @@ class SPHZone:
     def _spectrum(self):
         if self._dt_spectrum is None:
             self._dt_spectrum = dt_spectrum(
-                SPHZone, self.kernel, round(self.smoothing_ratio, 9), self.hourglass, self.material.poisson
+                SPHZone, self.kernel, round(self.smoothing_ratio, 9), self.hourglass, self.material.wave_poisson
             )
         return self._dt_spectrum
 

@@ -167,3 +167,46 @@ def test_off_and_a_load_below_the_threshold_write_no_warning(tmp_path):
     mazars_keys = re.compile(r"^    (kappa0|equivalent_strain|At|Bt|Ac|Bc):.*\n", re.M)
     elastic = mazars_keys.sub("", deck().replace("model: mazars", "model: elastic"))
     assert build_model(load_deck_text(elastic, tmp_path)).guards == []
+
+
+HJC_WARNING = re.compile(
+    r"coupling bar_fe\+bar_sph: FE part bar_fe strained past the damage threshold of the coupled SPH "
+    r"material concrete: element (\d+) at X = \[(\S+), (\S+), (\S+)\] m, t = (\S+) s, "
+    r"distance to HJC's onset, max\(q / Y\(P, D = 0\), P / P_crush, -P / T\) = (\S+); "
+    r"the FE zone stays elastic: the SPH zone was drawn too small")
+
+
+def hjc_deck(pull, mode="warn"):
+    concrete = re.compile(r"  concrete:\n(    .*\n)+")
+    hjc = ("  concrete: {model: hjc, density: 2300, young: 30 GPa, poisson: 0.0, "
+           "compressive_strength: 115 MPa, tensile_strength: 19.3 MPa}\n")
+    return concrete.sub(hjc, deck(mode, pull))
+
+
+def hjc_onset(F):
+    """max(q / Y(P, 0), -P / T, P / P_c) of an elastic HJC point (E 30 GPa, nu 0), by numpy."""
+    E = 0.5 * (F.T @ F - np.eye(3))
+    pr = 10e9 * (1.0 / np.linalg.det(F) - 1.0)
+    dev = E - np.trace(E) / 3 * np.eye(3)
+    q = 2 * 15e9 * math.sqrt(1.5 * np.sum(dev * dev))
+    y = 115e6 * (0.79 + 1.60 * (pr / 115e6) ** 0.61) if pr >= 0 else 115e6 * 0.79 * max(1 + pr / 19.3e6, 0.0)
+    return max(q / y if y > 0 else 0.0, -pr / 19.3e6, pr / (115e6 / 3))
+
+
+def test_an_hjc_sph_zone_drawn_too_small_is_warned_at_hjc_s_onset(tmp_path):
+    """The pulled bar with HJC concrete in the SPH zone (nu = 0): the uniaxial tension wave of the
+    FE bar passes HJC's onset (q / Y(P, 0) = 1 at a strain of 1.15e-3, a pull of 4.2 m/s) at
+    6 m/s, not at 1 m/s; the element and ratio named are those of the FE zone's F (numpy)."""
+    model = build_model(load_deck_text(hjc_deck(6.0, "stop"), tmp_path, ["time.end=8 us"]))
+    assert len(model.guards) == 1
+    with pytest.raises(GuardStop):
+        run(model, _Ratios(0.0, False))
+    m = HJC_WARNING.fullmatch(model.warnings[0])
+    assert m, model.warnings[0]
+    F = model.zones[0].physics.F
+    ratios = [hjc_onset(f) for f in F]
+    assert int(m[1]) == int(np.argmax(ratios)) and max(ratios) > 1.0
+    assert float(m[6]) == pytest.approx(max(ratios), rel=5e-4)
+    quiet = build_model(load_deck_text(hjc_deck(1.0), tmp_path, ["time.end=8 us"]))
+    run(quiet, _Ratios(0.0, False))
+    assert quiet.warnings == []

@@ -89,6 +89,23 @@ def test_row_recomputation_gives_the_bits_of_the_full_one_with_a_strength_surfac
     _assert_same_bits(deck, tmp_path, monkeypatch)
 
 
+HJC = ("{model: hjc, density: 2300, young: 30 GPa, poisson: 0.22, compressive_strength: 115 MPa, "
+       "tensile_strength: 19.3 MPa}")
+
+
+def test_row_recomputation_gives_the_bits_of_the_full_one_with_hjc_concrete(tmp_path, monkeypatch):
+    """The coarse quarter slab with the HJC concrete: its call at dt = 0 does return the changed
+    rows onto the surface, and leaves the others as they are, so recomputing only the changed
+    rows is exact."""
+
+    def deck(_):
+        overrides = ["parts.core.spacing=3mm", "time.end=30e-6", "output.fields=null",
+                     f"materials.hsc={HJC}"]  # fmt: skip
+        return load_deck(ROOT / "decks" / "slab_impact.yaml", overrides)
+
+    _assert_same_bits(deck, tmp_path, monkeypatch)
+
+
 def test_row_recomputation_after_bond_breaking_gives_the_bits_of_the_full_one_without_planes(
     tmp_path, monkeypatch
 ):
