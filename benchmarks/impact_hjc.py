@@ -162,6 +162,8 @@ def main(argv=None) -> int:
               f"- The experiment: {1e3 * EXPERIMENT['depth_of_penetration']:.2f} mm and {1e3 * EXPERIMENT['crater_diameter']:.1f} mm.", ""]
     if "experiment" in only:
         lines += ["## Against the experiment (core 100 mm deep, end 250 us)", "",
+                  "A depth above 100 mm has crossed the SPH core: the nose then meets the elastic FE slab. "
+                  "Energy shares are the largest value each column of energy.csv reaches over the initial energy.", "",
                   "| run | DOP (mm) | vs exp. | crater dia. (mm) | vs exp. | nose stress 20-100 us (MPa) "
                   "| largest share of the initial energy | energy error | wall (s) | end |",
                   "|---|---|---|---|---|---|---|---|---|---|"]
