@@ -13,7 +13,9 @@ made 100 mm deep (FE hole to match; the deck's 60 mm core is crossed) and the en
    viscous terms), and the mean resistance on the nose, m dv/dt / (pi a^2) between 20 and 100 us
    (the quarter model's projectile carries the whole body's mass), against Forrestal et al.'s
    (1994) S f_c + N rho v^2.
-3. **At the nose (40 us)**: the particles along the ogive (within 8 mm of the axis, from the tip
+3. **Friction between the debris**: the deck's self-contact with Coulomb friction 0.5 (crushed
+   concrete is frictional; the fragments otherwise slide freely), Mazars and HJC.
+4. **At the nose (40 us)**: the particles along the ogive (within 8 mm of the axis, from the tip
    to 30 mm behind it) and just ahead of the tip: median active bonds, pressure and radial stress.
    For the deck as shipped (Mazars) and for HJC with and without bond breaking.
 
@@ -55,6 +57,15 @@ ROWS = [
     ("HJC, D1 0.08, EFMIN 0.02, 2 mm", [HJC % ", D1: 0.08, EFMIN: 0.02", *DEEP]),
     ("HJC, S_max 14, 2 mm", [HJC % ", S_max: 14", *DEEP]),
     ("HJC, no fracture, hourglass 0.1, 2 mm", [HJC % "", *DEEP, "parts.core.fracture=null", "parts.core.hourglass=0.1"]),
+]
+#: the deck's contacts with Coulomb friction mu between the core's unbonded particles (debris)
+DEBRIS_FRICTION = ("contacts=[{parts: [projectile, core]}, {parts: [projectile, slab]}, "
+                   "{parts: [core, core], friction: %s}]")
+#: (label, overrides) of the debris friction rows: crushed concrete is frictional, and the deck's
+#: fragments otherwise slide on each other without friction
+FRICTION = [
+    ("Mazars (deck as shipped), debris friction 0.5, 2 mm", [DEBRIS_FRICTION % 0.5]),
+    ("HJC, deck fragmentation, debris friction 0.5, 2 mm", [HJC % "", *DEEP, DEBRIS_FRICTION % 0.5]),
 ]
 #: (label, overrides) of the look at the nose
 NOSE = [
@@ -99,7 +110,7 @@ def partition(cols: dict) -> str:
     """The largest share of the initial energy each numerical term reaches."""
     e0 = cols["energy.total"][0]
     parts = []
-    for k in ("hourglass", "contact", "viscous", "damage", "fracture"):
+    for k in ("hourglass", "contact", "viscous", "damage", "fracture", "friction"):
         a = cols[f"energy.{k}"]
         m = a[np.argmax(np.abs(a))]
         parts.append(f"{k} {100 * m / e0:+.0f} %")
@@ -149,10 +160,10 @@ def nose_state(overrides: list[str], at: str = "40 us") -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--only", nargs="*", choices=("experiment", "nose"), default=None)
+    ap.add_argument("--only", nargs="*", choices=("experiment", "friction", "nose"), default=None)
     ap.add_argument("-o", "--output", default=str(ROOT / "benchmarks" / "impact_hjc.md"))
     args = ap.parse_args(argv)
-    only = set(args.only or ("experiment", "nose"))
+    only = set(args.only or ("experiment", "friction", "nose"))
     lines = preamble("The impact of Table 3 with the HJC concrete", "impact_hjc.py")
     v = 600.0
     n = (8.0 * CRH - 1.0) / (24.0 * CRH * CRH)
@@ -160,14 +171,18 @@ def main(argv=None) -> int:
     lines += [f"- Forrestal et al. (1994): depth of penetration {1e3 * forrestal_depth(MASS, 2 * RADIUS, 664.0, 115e6, CRH):.1f} mm; "
               f"their nose stress at 600 m/s, S f_c + N rho v^2 = {s_fc / 1e6:.0f} + {n * 2300 * v * v / 1e6:.0f} MPa.",
               f"- The experiment: {1e3 * EXPERIMENT['depth_of_penetration']:.2f} mm and {1e3 * EXPERIMENT['crater_diameter']:.1f} mm.", ""]
-    if "experiment" in only:
-        lines += ["## Against the experiment (core 100 mm deep, end 250 us)", "",
+    table = ["| run | DOP (mm) | vs exp. | crater dia. (mm) | vs exp. | nose stress 20-100 us (MPa) "
+             "| largest share of the initial energy | energy error | wall (s) | end |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for section, title, cases in (("experiment", "Against the experiment (core 100 mm deep, end 250 us)", ROWS),
+                                  ("friction", "Friction between the debris (HJC: core 100 mm deep, end 250 us; Mazars: the deck as shipped)", FRICTION)):
+        if section not in only:
+            continue
+        lines += [f"## {title}", "",
                   "A depth above 100 mm has crossed the SPH core: the nose then meets the elastic FE slab. "
                   "Energy shares are the largest value each column of energy.csv reaches over the initial energy.", "",
-                  "| run | DOP (mm) | vs exp. | crater dia. (mm) | vs exp. | nose stress 20-100 us (MPa) "
-                  "| largest share of the initial energy | energy error | wall (s) | end |",
-                  "|---|---|---|---|---|---|---|---|---|---|"]
-        for label, ov in ROWS:
+                  *table]
+        for label, ov in cases:
             s, cols = histories(ov)
             lines.append(against_experiment_row(label, s, cols))
             print(lines[-1], flush=True)

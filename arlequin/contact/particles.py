@@ -8,7 +8,13 @@ fracture) and closer than d_c repels with a linear penalty spring along the line
     f_i = k_ij delta x_ij / r = -f_j,     phi_ij = 1/2 k_ij delta^2,     E_c = sum_pairs phi_ij
 
 so f_i = -dE_c/dx_i and the central-difference scheme conserves kinetic + internal + E_c as it
-does a strain energy. Frictionless. In a self-contact, the pair (i, j) is bonded iff j is in the
+does a strain energy. With ``friction`` mu > 0 (``contacts[].friction`` on a contact of sph
+parts), a touching pair also takes the regularised Coulomb friction of the rigid contact
+(arlequin/contact/penalty.py) on its relative tangential velocity, f_t = -c v_t with
+c = min(mu f_n / sqrt(|v_t|^2 + v_reg^2), mu_ij / (2 dt_stable PARTNER_BOUND)) (the cap keeps the
+damping of a particle's partners below m / (2 dt)): fragments then slide on each other as
+crushed material does, with a friction angle instead of none. The dissipation is the trapezoid
+of the friction power (the ``friction`` column of energy.csv). In a self-contact, the pair (i, j) is bonded iff j is in the
 CSR row i of the zone's neighbour list (``ptr, idx, active``) with active != 0; pairs between two
 parts are never bonded. The bond is looked up at every evaluation, so a bond broken between two
 rebuilds of the Verlet list is in contact at once.
@@ -327,6 +333,72 @@ def contact_forces(x, y, source, code, image, m_own, m_src, vptr, vidx, vbond, a
         f_out[i] = fpeak
 
 
+@njit(cache=True, parallel=True)
+def friction_forces(x, y, v, w, source, code, image, m_own, m_src, vptr, vidx, vbond, active, rest, dc,
+                    k_const, k_per_mu, mu, v_reg, cap, f_int, ft):  # fmt: skip
+    """Add the regularised Coulomb friction of every touching unbonded pair to the owners' f_int.
+
+    The pairs, their contact distance and normal force f_n = k delta are those of
+    :func:`contact_forces` (call it first: it updates ``rest``). v (n, 3) (m/s) the owners'
+    velocities, w (n_y, 3) the candidates' (images reflected). For the pair (i, j), with
+    n = x_ij / r and v_t = (v_i - w_j) - ((v_i - w_j) . n) n,
+
+        f_t,i = -c v_t,   c = min(mu f_n / sqrt(|v_t|^2 + v_reg^2), cap mu_ij),
+
+    mu_ij the reduced mass, cap = 1 / (2 dt PARTNER_BOUND): the damping of all a particle's
+    partners then never exceeds m_i / (2 dt) (the kick does not reverse the slip). The pair seen
+    from j gives -f_t,i exactly. ``ft`` (n, 3) (N) receives each owner's friction force; f_int
+    (resisting) takes -ft.
+    """
+    n = vptr.shape[0] - 1
+    for i in prange(n):
+        xi0 = x[i, 0]
+        xi1 = x[i, 1]
+        xi2 = x[i, 2]
+        mi = m_own[i]
+        sx = 0.0
+        sy = 0.0
+        sz = 0.0
+        for q in range(vptr[i], vptr[i + 1]):
+            p = vbond[q]
+            if p >= 0 and active[p] != 0:
+                continue
+            j = vidx[q]
+            if code[j] != 0 and image[code[j], i] < 0:
+                continue
+            d0 = xi0 - y[j, 0]
+            d1 = xi1 - y[j, 1]
+            d2 = xi2 - y[j, 2]
+            r2 = d0 * d0 + d1 * d1 + d2 * d2
+            d = rest[p] if p >= 0 else dc
+            if r2 >= d * d or r2 == 0.0:
+                continue
+            r = math.sqrt(r2)
+            mj = m_src[source[j]]
+            mij = mi * mj / (mi + mj)
+            fm = (k_const + k_per_mu * mij) * (d - r)
+            n0 = d0 / r
+            n1 = d1 / r
+            n2 = d2 / r
+            a0 = v[i, 0] - w[j, 0]
+            a1 = v[i, 1] - w[j, 1]
+            a2 = v[i, 2] - w[j, 2]
+            an = a0 * n0 + a1 * n1 + a2 * n2
+            t0 = a0 - an * n0
+            t1 = a1 - an * n1
+            t2 = a2 - an * n2
+            c = min(mu * fm / math.sqrt(t0 * t0 + t1 * t1 + t2 * t2 + v_reg * v_reg), cap * mij)
+            sx -= c * t0
+            sy -= c * t1
+            sz -= c * t2
+        ft[i, 0] = sx
+        ft[i, 1] = sy
+        ft[i, 2] = sz
+        f_int[i, 0] -= sx
+        f_int[i, 1] -= sy
+        f_int[i, 2] -= sz
+
+
 class _Side:
     """The Verlet list of one owner zone against one partner zone: CSR rows (vptr (n+1,) int64,
     vidx (nnz,) int64 partner points, vbond (nnz,) int64 bond pair or -1) and the per-owner
@@ -350,7 +422,11 @@ class ParticleContact:
     k_ij = k_const + k_per_mu mu_ij. ``energy`` (J) and ``count`` (particles touching at least one
     partner) are those of the last evaluation; ``peak_force`` (N) the largest pair force so far,
     ``max_partners`` the most partners one particle touched at once so far (the stable-step bound
-    assumes <= PARTNER_BOUND), ``rebuilds`` the Verlet-list builds so far.
+    assumes <= PARTNER_BOUND), ``rebuilds`` the Verlet-list builds so far. With ``friction`` mu
+    > 0, ``v_reg`` (m/s) and ``cap`` = 1 / (2 dt_stable PARTNER_BOUND) (1/s), the touching pairs
+    also take the regularised Coulomb friction of :func:`friction_forces`; ``friction_power`` (W)
+    is the rate of friction dissipation over the step that led to the last evaluation (the
+    trapezoid of the owners' friction forces on v^{n+1/2}, as the rigid contact's).
     """
 
     name: str
@@ -365,10 +441,20 @@ class ParticleContact:
     peak_force: float = 0.0
     max_partners: int = 0
     rebuilds: int = 0
+    friction: float = 0.0
+    v_reg: float = 0.0
+    cap: float = 0.0
+    friction_power: float = 0.0
 
     def __post_init__(self):
         if not (self.distance > 0.0 and self.skin > 0.0):
             raise ValueError(f"contact {self.name}: distance and skin must be > 0")
+        if self.friction > 0.0 and not (self.v_reg > 0.0 and self.cap > 0.0):
+            raise ValueError(f"contact {self.name}: friction needs v_reg > 0 and cap > 0")
+        #: per owner zone, (n, 3) N: the friction forces of the last and of this evaluation
+        self._ft: dict[int, np.ndarray] = {}
+        self._ft_prev: dict[int, np.ndarray] = {}
+        self._w: dict[int, np.ndarray] = {}
         self._zones = (self.a,) if self.a == self.b else (self.a, self.b)
         self._y: dict[int, np.ndarray] = {}
         self._u_ref: dict[int, np.ndarray] = {}
@@ -382,8 +468,10 @@ class ParticleContact:
 
     # ------------------------------------------------------------------ per step
     def apply(self, zones) -> None:
-        """Add the contact forces at the current positions to the zones' f_int."""
-        e, count, fpeak, partners = self._evaluate(zones, {zi: zones[zi].f_int for zi in self._zones})
+        """Add the contact forces at the current positions (and, with friction, the current
+        velocities) to the zones' f_int."""
+        e, count, fpeak, partners = self._evaluate(zones, {zi: zones[zi].f_int for zi in self._zones},
+                                                   self.friction > 0.0)
         self.energy = e
         self.count = count
         self.peak_force = max(self.peak_force, fpeak)
@@ -396,12 +484,12 @@ class ParticleContact:
         rest = self._rest
         self._rest = {zi: d.copy() for zi, d in rest.items()}  # a probe leaves them as they are
         try:
-            e, count, _, _ = self._evaluate(zones, scratch)
+            e, count, _, _ = self._evaluate(zones, scratch, False)
         finally:
             self._rest = rest
         return count, e
 
-    def _evaluate(self, zones, f_int: dict) -> tuple[float, int, float, int]:
+    def _evaluate(self, zones, f_int: dict, rub: bool) -> tuple[float, int, float, int]:
         for zi in self._zones:
             z = zones[zi]
             y = self._y.get(zi)
@@ -434,12 +522,36 @@ class ParticleContact:
                            zo.physics.image_index, zo.mass, zp.mass, side.vptr,
                            side.vidx, side.vbond, active, rest, dc, self.k_const, self.k_per_mu, f_int[own],
                            side.e, side.c, side.f)
+            if rub:
+                self._rub(zones, own, other, side, active, rest, dc, f_int[own])
             e += float(side.e.sum())
             count += int(np.count_nonzero(side.c))
             if side.c.size:
                 fpeak = max(fpeak, float(side.f.max()))
                 partners = max(partners, int(side.c.max()))
+        if rub:  # the trapezoid of the friction power over the step that led here
+            power = 0.0
+            for zi in self._zones:
+                v = zones[zi].v
+                power -= 0.5 * float(np.einsum("ij,ij->", self._ft_prev[zi] + self._ft[zi], v))
+                self._ft_prev[zi], self._ft[zi] = self._ft[zi], self._ft_prev[zi]
+            self.friction_power = power
         return e, count, fpeak, partners
+
+    def _rub(self, zones, own: int, other: int, side, active, rest, dc: float, f_int: np.ndarray) -> None:
+        """The friction of one side's touching pairs into the owners' f_int and self._ft[own]."""
+        zo, zp = zones[own], zones[other]
+        if own not in self._ft:
+            self._ft[own] = np.zeros((zo.n, 3))
+            self._ft_prev[own] = np.zeros((zo.n, 3))
+        w = self._w.get(other)
+        if w is None or w.shape[0] != zp.physics.n_all:
+            w = self._w[other] = np.empty((zp.physics.n_all, 3))
+        zp.physics.all_velocities(zp.v, w)
+        friction_forces(self._y[own], self._y[other], zo.v, w, zp.physics.source, zp.physics.point_code,
+                        zo.physics.image_index, zo.mass, zp.mass, side.vptr, side.vidx, side.vbond, active,
+                        rest, dc, self.k_const, self.k_per_mu, self.friction, self.v_reg, self.cap, f_int,
+                        self._ft[own])  # fmt: skip
 
     def _moved(self, zones) -> float:
         return max(max_shift2(zones[zi].u, self._u_ref[zi]) for zi in self._zones)
@@ -527,6 +639,8 @@ class ParticleContact:
                 out[f"u_ref.{zi}"] = self._u_ref[zi]
             if zi in self._rest:
                 out[f"rest.{zi}"] = self._rest[zi]
+            if zi in self._ft_prev:  # the friction forces the next step's trapezoid reads
+                out[f"friction_forces.{zi}"] = self._ft_prev[zi]
         return out
 
     def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
@@ -543,6 +657,10 @@ class ParticleContact:
         self._sides = []
         self._rest = {zi: np.array(arrays[f"rest.{zi}"], dtype=np.float64)
                       for zi in self._zones if f"rest.{zi}" in arrays}
+        for zi in self._zones:
+            if f"friction_forces.{zi}" in arrays:
+                self._ft_prev[zi] = np.array(arrays[f"friction_forces.{zi}"], dtype=np.float64)
+                self._ft[zi] = np.zeros_like(self._ft_prev[zi])
         self._restore = bool(arrays["built"])
         if self._restore:
             for zi in self._zones:

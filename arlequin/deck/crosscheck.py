@@ -259,17 +259,8 @@ def _cross_check(data: dict, validated: dict, src_: _Source) -> None:
 
 
 def _check_available(data: dict, src: _Source) -> None:
-    def gate(feature: str, path: tuple) -> None:
-        if feature in NOT_AVAILABLE_YET:
-            src.add(path, f"not available yet: {FEATURE_NAMES[feature]} lands with a later issue")
-
-    kinds = {n: _get(p, "kind") for n, p in _mapping(data.get("parts")).items()}
-    for i, contact in _items(data.get("contacts")):
-        try:
-            friction = float(_get(contact, "friction") or 0.0)
-        except (TypeError, ValueError, OverflowError):
-            continue  # reported by validation
-        pair = _get(contact, "parts")
-        sph_pair = isinstance(pair, list) and all(isinstance(n, str) and kinds.get(n) == "sph" for n in pair)
-        if friction > 0.0 and sph_pair:  # rigid-particle friction is built (arlequin/contact/penalty.py)
-            gate("particle_friction", ("contacts", i, "friction"))
+    """Refuse, with its path, each use of a feature of :data:`NOT_AVAILABLE_YET` (none today: the
+    last one, friction between SPH particles, landed in the sixth session). A gated feature adds
+    its test here: ``src.add(path, f"not available yet: {FEATURE_NAMES[name]} lands with a later
+    issue")`` where ``name in NOT_AVAILABLE_YET``."""
+    assert not NOT_AVAILABLE_YET - set(FEATURE_NAMES), "every gated feature has a name"

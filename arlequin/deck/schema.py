@@ -86,13 +86,9 @@ from arlequin.deck.units import is_quantity_text, split_quantity, to_si, to_si_a
 # Features the schema knows but the program cannot run yet. A deck that uses one is refused with
 # "not available yet: <feature> lands with a later issue". Remove a name when its feature lands.
 # --------------------------------------------------------------------------------------------
-NOT_AVAILABLE_YET: frozenset[str] = frozenset({"particle_friction"})
+NOT_AVAILABLE_YET: frozenset[str] = frozenset()
 #: How each gated feature is named in the message.
-FEATURE_NAMES = MappingProxyType(
-    {
-        "particle_friction": "friction between SPH particles (friction > 0 on a contact of two sph parts)",
-    }
-)
+FEATURE_NAMES = MappingProxyType({})
 
 #: Default coupling weights by part kind (the SPH zone carries almost all of the overlap).
 DEFAULT_WEIGHTS = MappingProxyType({"sph": 0.999, "fe": 0.001})

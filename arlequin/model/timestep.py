@@ -15,7 +15,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from arlequin.contact.particles import KAPPA_PARTICLES, SKIN_FRACTION, ParticleContact
+from arlequin.contact.particles import (
+    KAPPA_PARTICLES,
+    PARTNER_BOUND,
+    SKIN_FRACTION,
+    ParticleContact,
+)
 from arlequin.contact.particles import stable_step as particle_stable_step
 from arlequin.contact.penalty import KAPPA_AUTO, RigidContact, friction_settings
 from arlequin.deck import DeckError
@@ -71,7 +76,10 @@ def particle_contact(spec, zones: list[ZoneState], a: int, b: int, dt_stable: fl
             warnings.append(f"contact {label}: stiffness {k_const:.4g} N/m lowers the stable step from "
                             f"{dt_stable:.4g} s to {lowered:.4g} s")
             dt_stable = float(lowered)
-    contact = ParticleContact(label, a, b, dc, skin, k_const, k_per_mu)
+    fr = friction_settings(spec, zones, a, dt_stable, label, warnings)  # {} if frictionless
+    if fr:  # the damping of all of a particle's partners below m / (2 dt) (arlequin/contact/particles.py)
+        fr["cap"] = 0.5 / (dt_stable * PARTNER_BOUND)
+    contact = ParticleContact(label, a, b, dc, skin, k_const, k_per_mu, **fr)
     count, energy = contact.probe(zones)
     if count:
         warnings.append(f"contact {label}: {count} particles start in contact (unbonded pairs closer than "

@@ -394,6 +394,14 @@ class SPHZone:
         else:
             np.add(self.X, u, out=out[: self.n_particles])
 
+    def all_velocities(self, v: np.ndarray, out: np.ndarray) -> None:
+        """Velocities (m/s) of the particles and their mirror images into ``out`` (n_all, 3): an
+        image g moves with R_g v[source[g]] (without symmetry planes: the particles only)."""
+        if self.planes:
+            mirror_vectors(self.source, self.point_sign, v, out)
+        else:
+            out[: self.n_particles] = v
+
     def neighbour_counts(self) -> np.ndarray:
         """(n,) int64: active bonds of each particle."""
         return self.neighbours.counts()

@@ -439,7 +439,7 @@ def test_model_issues_get_the_line_or_set_origin_from_the_deck(tmp_path):
 
 # ------------------------------------------------------------------------------ gated features
 def test_gated_features_are_listed_in_one_constant():
-    assert NOT_AVAILABLE_YET == {"particle_friction"} and set(FEATURE_NAMES) == NOT_AVAILABLE_YET
+    assert NOT_AVAILABLE_YET == frozenset() and set(FEATURE_NAMES) == NOT_AVAILABLE_YET
 
 
 IMPACT = """\
@@ -470,15 +470,13 @@ reference:
 """
 
 
-def test_impact_deck_with_crater_output_loads_and_friction_between_particles_is_refused(tmp_path):
+def test_impact_deck_with_crater_output_and_friction_loads(tmp_path):
     impact = IMPACT
-    # Coulomb friction between a rigid body and particles is built (arlequin/contact/penalty.py)
+    # Coulomb friction between a rigid body and particles (arlequin/contact/penalty.py)
     assert load_deck_text(impact.replace("friction: 0.0", "friction: 0.2"), tmp_path).contacts[0].friction == 0.2
-    # ... between two SPH parts (or a self-contact) it is not
+    # ... and between two SPH parts or in a self-contact (arlequin/contact/particles.py)
     selfc = impact.replace("friction: 0.0}", "friction: 0.0}\n  - {parts: [slab_sph, slab_sph], friction: 0.2}")
-    error = problems(selfc, tmp_path=tmp_path)
-    assert [i.path for i in error.issues] == ["contacts.1.friction"]
-    assert error.issues[0].rule.startswith("not available yet: ")
+    assert load_deck_text(selfc, tmp_path).contacts[1].friction == 0.2
     # rigid parts, frictionless contact, the crater output and its reference are built
     deck = load_deck_text(impact, tmp_path)
     assert deck.parts["projectile"].kind == "rigid" and deck.contacts[0].friction == 0.0

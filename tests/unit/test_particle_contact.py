@@ -426,3 +426,68 @@ def test_deck_contact_distance_and_skin_reach_the_contact(tmp_path):
     c = build_model(load_deck_text(text, tmp_path)).contacts[0]
     assert (c.distance, c.skin) == (pytest.approx(0.8e-3, rel=1e-15), pytest.approx(0.1e-3, rel=1e-15))
     assert c.k_const == 0.0 and c.k_per_mu > 0.0
+
+
+# ----------------------------------------------------------------------------- friction
+def test_friction_of_a_sliding_pair_is_mu_times_its_normal_force_and_opposes_the_slip():
+    from arlequin.contact.particles import friction_forces
+
+    x = np.array([[0.0, 0.0, 0.0], [0.9, 0.0, 0.0]])  # a pair at 0.9 d_c: f_n = k (d_c - r) = 10 N
+    v = np.array([[0.3, 2.0, 0.0], [0.0, 0.0, 0.0]])  # a normal approach (no friction) and a slip
+    vptr = np.array([0, 1, 2])
+    vidx = np.array([1, 0])
+    args = (x, x, v, v, np.arange(2), np.zeros(2, dtype=np.int64), np.arange(2)[None, :].repeat(8, 0),
+            np.ones(2), np.ones(2), vptr, vidx, np.full(2, -1), np.zeros(0, dtype=np.uint8), np.zeros(0),
+            1.0, 100.0, 0.0)  # fmt: skip
+    for mu, v_reg in ((0.5, 1e-6), (0.2, 1e-6), (0.5, 2.0)):
+        f_int, ft = np.zeros((2, 3)), np.zeros((2, 3))
+        friction_forces(*args, mu, v_reg, 1e12, f_int, ft)
+        want = -mu * 10.0 * 2.0 / np.sqrt(2.0**2 + v_reg**2)  # regularised Coulomb on |v_t| = 2 m/s
+        np.testing.assert_allclose(ft[0], [0.0, want, 0.0], rtol=1e-12, atol=1e-15)
+        np.testing.assert_array_equal(ft[1], -ft[0])  # equal and opposite, bit for bit
+        np.testing.assert_array_equal(f_int, -ft)
+    # the cap: c <= cap mu_ij (mu_ij = 1/2 kg here)
+    f_int, ft = np.zeros((2, 3)), np.zeros((2, 3))
+    friction_forces(*args, 0.5, 1e-6, 0.1, f_int, ft)
+    np.testing.assert_allclose(ft[0], [0.0, -0.1 * 0.5 * 2.0, 0.0], rtol=1e-12)
+
+
+SLIDE = TWO_BLOCKS.replace("{velocity: [0, 0, 2], parts: [lower]}", "{velocity: [1.5, 0, 2], parts: [lower]}")
+
+
+def test_friction_between_blocks_conserves_momentum_and_its_dissipation_closes_the_balance(tmp_path):
+    """The colliding blocks with a tangential velocity: with friction 0.5 the faces drag each
+    other, momentum stays exact, and the friction column closes the energy balance as tightly as
+    the frictionless collision does."""
+    out = {}
+    for mu in (0.0, 0.5):
+        text = SLIDE.replace("  - {parts: [lower, upper]}", f"  - {{parts: [lower, upper], friction: {mu}}}")
+        rows = _Fric()
+        model, r = run_observed(rows, text, tmp_path, ["time.end=0.5 ms"])
+        out[mu] = (model, np.array(rows.rows))
+    (_, free), (model, rub) = out[0.0], out[0.5]
+    m = model.zones[0].mass.sum()
+    p0 = np.array([m * 1.5, 0.0, m * 2.0 - m * 1.0])
+    np.testing.assert_allclose(rub[:, 1:4], np.broadcast_to(p0, rub[:, 1:4].shape), rtol=0, atol=1e-14 * m * 2.0)
+    # the tangential velocity of the lower block falls only with friction
+    dvx_free, dvx_rub = free[0, 4] - free[-1, 4], rub[0, 4] - rub[-1, 4]
+    assert abs(dvx_free) < 0.02 and dvx_rub > 0.1
+    # the friction column is what closes the balance: without it the error would be its size
+    e0 = rub[0, 0]
+    err = np.max(np.abs(rub[:, 0] - e0)) / e0
+    friction = rub[-1, 5]
+    print(f"x velocity lost: {dvx_free:.4f} / {dvx_rub:.4f} m/s; friction {friction:.4g} J "
+          f"({friction / e0:.3f} of the energy); energy error {err:.2e}")
+    assert friction > 0.02 * e0 and err < 3e-3 and err < 0.1 * friction / e0
+
+
+class _Fric(Observer):
+    """Per step: total energy, momentum (3), the lower block's mean x velocity, friction (J)."""
+
+    def __init__(self):
+        self.rows = []
+
+    def sample(self, step, t, model, bal, dt):
+        z = model.zones[0]
+        vx = float(np.sum(z.mass * (z.v[:, 0] + 0.5 * dt * z.a[:, 0])) / np.sum(z.mass))
+        self.rows.append([bal.total, *bal.momentum, vx, bal.friction])

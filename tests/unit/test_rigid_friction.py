@@ -159,11 +159,7 @@ def test_friction_state_survives_a_restart_bit_for_bit(tmp_path):
     assert "friction" in header and rows[-1][header.index("friction")] > 0.04
 
 
-def test_friction_velocity_needs_friction_and_particle_friction_is_not_available_yet(tmp_path):
+def test_friction_velocity_needs_friction(tmp_path):
     with pytest.raises(DeckError) as err:
         load_deck_text(slide(friction=", friction_velocity: 1 mm/s"), tmp_path)
     assert [i.path for i in err.value.issues] == ["contacts.0.friction_velocity"]
-    pair = slide().replace("parts: [slider, block]", "parts: [block, block]")
-    with pytest.raises(DeckError) as err:
-        load_deck_text(pair, tmp_path)
-    assert err.value.issues[0].path == "contacts.0.friction" and "not available yet" in err.value.issues[0].rule
