@@ -115,6 +115,8 @@ ROW_CAPACITY = 32
 DENSE_CELLS = 8
 #: the largest cell key the search accepts (int64 keys)
 _MAX_KEY = 2**62
+#: the velocity and friction arguments of a frictionless call (not read)
+_NONE = np.zeros((0, 3))
 
 
 def stable_step(k: float, m_min: float, dt_stable: float) -> float:
@@ -263,7 +265,7 @@ def max_shift2(u, u_ref):
 
 @njit(cache=True, parallel=True)
 def contact_forces(x, y, source, code, image, m_own, m_src, vptr, vidx, vbond, active, rest, dc, k_const,
-                   k_per_mu, f_int, e_out, n_out, f_out):  # fmt: skip
+                   k_per_mu, f_int, e_out, n_out, f_out, v, w, mu, v_reg, cap, ft):  # fmt: skip
     """Add the contact forces of its candidates to the resisting force of every owner particle.
 
     x (n_x, 3) (m): the owners' current positions (rows 0 .. n-1, n = len(vptr) - 1); y (n_y, 3)
@@ -280,6 +282,17 @@ def contact_forces(x, y, source, code, image, m_own, m_src, vptr, vidx, vbond, a
     with k = k_const + k_per_mu mu_ij enters as f_int_i -= f_i (f_int is resisting). Per owner:
     e_out (J) = 1/2 of its pairs' 1/2 k delta^2, n_out its partners in contact, f_out (N) its
     largest pair force k delta. Coincident points (r = 0) have no direction and are skipped.
+
+    Friction (mu > 0): v (n, 3) (m/s) the owners' velocities, w (n_y, 3) the candidates' (images
+    reflected). For a touching pair, with n = x_ij / r and v_t = (v_i - w_j) - ((v_i - w_j) . n) n,
+
+        f_t,i = -c v_t,   c = min(mu f_n / sqrt(|v_t|^2 + v_reg^2), cap mu_ij),
+
+    f_n = k delta, mu_ij the reduced mass, cap = 1 / (2 dt PARTNER_BOUND): the damping of all a
+    particle's partners then stays below m_i / (2 dt) (the kick does not reverse the slip). The
+    pair seen from j gives -f_t,i exactly. ft (n, 3) (N) receives each owner's friction force and
+    f_int (resisting) -ft, after the normal force. With mu = 0, v, w and ft are not read (they may
+    be empty) and the normal forces are those of a frictionless call, bit for bit.
     """
     n = vptr.shape[0] - 1
     for i in prange(n):
@@ -293,6 +306,9 @@ def contact_forces(x, y, source, code, image, m_own, m_src, vptr, vidx, vbond, a
         e = 0.0
         c = 0
         fpeak = 0.0
+        tx = 0.0
+        ty = 0.0
+        tz = 0.0
         for q in range(vptr[i], vptr[i + 1]):
             p = vbond[q]
             if p >= 0 and active[p] != 0:
@@ -325,78 +341,35 @@ def contact_forces(x, y, source, code, image, m_own, m_src, vptr, vidx, vbond, a
             c += 1
             if fm > fpeak:
                 fpeak = fm
+            if mu > 0.0:  # regularised Coulomb friction on the relative tangential velocity
+                n0 = d0 / r
+                n1 = d1 / r
+                n2 = d2 / r
+                a0 = v[i, 0] - w[j, 0]
+                a1 = v[i, 1] - w[j, 1]
+                a2 = v[i, 2] - w[j, 2]
+                an = a0 * n0 + a1 * n1 + a2 * n2
+                t0 = a0 - an * n0
+                t1 = a1 - an * n1
+                t2 = a2 - an * n2
+                cf = min(mu * fm / math.sqrt(t0 * t0 + t1 * t1 + t2 * t2 + v_reg * v_reg),
+                         cap * (mi * mj / (mi + mj)))  # fmt: skip
+                tx -= cf * t0
+                ty -= cf * t1
+                tz -= cf * t2
         f_int[i, 0] -= sx
         f_int[i, 1] -= sy
         f_int[i, 2] -= sz
+        if mu > 0.0:
+            ft[i, 0] = tx
+            ft[i, 1] = ty
+            ft[i, 2] = tz
+            f_int[i, 0] -= tx
+            f_int[i, 1] -= ty
+            f_int[i, 2] -= tz
         e_out[i] = e
         n_out[i] = c
         f_out[i] = fpeak
-
-
-@njit(cache=True, parallel=True)
-def friction_forces(x, y, v, w, source, code, image, m_own, m_src, vptr, vidx, vbond, active, rest, dc,
-                    k_const, k_per_mu, mu, v_reg, cap, f_int, ft):  # fmt: skip
-    """Add the regularised Coulomb friction of every touching unbonded pair to the owners' f_int.
-
-    The pairs, their contact distance and normal force f_n = k delta are those of
-    :func:`contact_forces` (call it first: it updates ``rest``). v (n, 3) (m/s) the owners'
-    velocities, w (n_y, 3) the candidates' (images reflected). For the pair (i, j), with
-    n = x_ij / r and v_t = (v_i - w_j) - ((v_i - w_j) . n) n,
-
-        f_t,i = -c v_t,   c = min(mu f_n / sqrt(|v_t|^2 + v_reg^2), cap mu_ij),
-
-    mu_ij the reduced mass, cap = 1 / (2 dt PARTNER_BOUND): the damping of all a particle's
-    partners then never exceeds m_i / (2 dt) (the kick does not reverse the slip). The pair seen
-    from j gives -f_t,i exactly. ``ft`` (n, 3) (N) receives each owner's friction force; f_int
-    (resisting) takes -ft.
-    """
-    n = vptr.shape[0] - 1
-    for i in prange(n):
-        xi0 = x[i, 0]
-        xi1 = x[i, 1]
-        xi2 = x[i, 2]
-        mi = m_own[i]
-        sx = 0.0
-        sy = 0.0
-        sz = 0.0
-        for q in range(vptr[i], vptr[i + 1]):
-            p = vbond[q]
-            if p >= 0 and active[p] != 0:
-                continue
-            j = vidx[q]
-            if code[j] != 0 and image[code[j], i] < 0:
-                continue
-            d0 = xi0 - y[j, 0]
-            d1 = xi1 - y[j, 1]
-            d2 = xi2 - y[j, 2]
-            r2 = d0 * d0 + d1 * d1 + d2 * d2
-            d = rest[p] if p >= 0 else dc
-            if r2 >= d * d or r2 == 0.0:
-                continue
-            r = math.sqrt(r2)
-            mj = m_src[source[j]]
-            mij = mi * mj / (mi + mj)
-            fm = (k_const + k_per_mu * mij) * (d - r)
-            n0 = d0 / r
-            n1 = d1 / r
-            n2 = d2 / r
-            a0 = v[i, 0] - w[j, 0]
-            a1 = v[i, 1] - w[j, 1]
-            a2 = v[i, 2] - w[j, 2]
-            an = a0 * n0 + a1 * n1 + a2 * n2
-            t0 = a0 - an * n0
-            t1 = a1 - an * n1
-            t2 = a2 - an * n2
-            c = min(mu * fm / math.sqrt(t0 * t0 + t1 * t1 + t2 * t2 + v_reg * v_reg), cap * mij)
-            sx -= c * t0
-            sy -= c * t1
-            sz -= c * t2
-        ft[i, 0] = sx
-        ft[i, 1] = sy
-        ft[i, 2] = sz
-        f_int[i, 0] -= sx
-        f_int[i, 1] -= sy
-        f_int[i, 2] -= sz
 
 
 class _Side:
@@ -424,7 +397,7 @@ class ParticleContact:
     ``max_partners`` the most partners one particle touched at once so far (the stable-step bound
     assumes <= PARTNER_BOUND), ``rebuilds`` the Verlet-list builds so far. With ``friction`` mu
     > 0, ``v_reg`` (m/s) and ``cap`` = 1 / (2 dt_stable PARTNER_BOUND) (1/s), the touching pairs
-    also take the regularised Coulomb friction of :func:`friction_forces`; ``friction_power`` (W)
+    also take the regularised Coulomb friction of :func:`contact_forces`; ``friction_power`` (W)
     is the rate of friction dissipation over the step that led to the last evaluation (the
     trapezoid of the owners' friction forces on v^{n+1/2}, as the rigid contact's).
     """
@@ -518,12 +491,12 @@ class ParticleContact:
             else:
                 active = np.zeros(0, dtype=np.uint8)
                 rest = np.zeros(0)
+            v, w, ft = self._velocities(zones, own, other) if rub else (_NONE, _NONE, _NONE)
             contact_forces(self._y[own], self._y[other], zp.physics.source, zp.physics.point_code,
                            zo.physics.image_index, zo.mass, zp.mass, side.vptr,
                            side.vidx, side.vbond, active, rest, dc, self.k_const, self.k_per_mu, f_int[own],
-                           side.e, side.c, side.f)
-            if rub:
-                self._rub(zones, own, other, side, active, rest, dc, f_int[own])
+                           side.e, side.c, side.f, v, w, self.friction if rub else 0.0, self.v_reg,
+                           self.cap, ft)  # fmt: skip
             e += float(side.e.sum())
             count += int(np.count_nonzero(side.c))
             if side.c.size:
@@ -538,8 +511,9 @@ class ParticleContact:
             self.friction_power = power
         return e, count, fpeak, partners
 
-    def _rub(self, zones, own: int, other: int, side, active, rest, dc: float, f_int: np.ndarray) -> None:
-        """The friction of one side's touching pairs into the owners' f_int and self._ft[own]."""
+    def _velocities(self, zones, own: int, other: int):
+        """(v of the owners, w of the candidates with images reflected, the owners' friction-force
+        buffer) of one side, for the friction."""
         zo, zp = zones[own], zones[other]
         if own not in self._ft:
             self._ft[own] = np.zeros((zo.n, 3))
@@ -548,10 +522,7 @@ class ParticleContact:
         if w is None or w.shape[0] != zp.physics.n_all:
             w = self._w[other] = np.empty((zp.physics.n_all, 3))
         zp.physics.all_velocities(zp.v, w)
-        friction_forces(self._y[own], self._y[other], zo.v, w, zp.physics.source, zp.physics.point_code,
-                        zo.physics.image_index, zo.mass, zp.mass, side.vptr, side.vidx, side.vbond, active,
-                        rest, dc, self.k_const, self.k_per_mu, self.friction, self.v_reg, self.cap, f_int,
-                        self._ft[own])  # fmt: skip
+        return zo.v, w, self._ft[own]
 
     def _moved(self, zones) -> float:
         return max(max_shift2(zones[zi].u, self._u_ref[zi]) for zi in self._zones)

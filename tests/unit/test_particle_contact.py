@@ -430,25 +430,32 @@ def test_deck_contact_distance_and_skin_reach_the_contact(tmp_path):
 
 # ----------------------------------------------------------------------------- friction
 def test_friction_of_a_sliding_pair_is_mu_times_its_normal_force_and_opposes_the_slip():
-    from arlequin.contact.particles import friction_forces
+    from arlequin.contact.particles import contact_forces
 
     x = np.array([[0.0, 0.0, 0.0], [0.9, 0.0, 0.0]])  # a pair at 0.9 d_c: f_n = k (d_c - r) = 10 N
     v = np.array([[0.3, 2.0, 0.0], [0.0, 0.0, 0.0]])  # a normal approach (no friction) and a slip
     vptr = np.array([0, 1, 2])
     vidx = np.array([1, 0])
-    args = (x, x, v, v, np.arange(2), np.zeros(2, dtype=np.int64), np.arange(2)[None, :].repeat(8, 0),
+    args = (x, x, np.arange(2), np.zeros(2, dtype=np.int64), np.arange(2)[None, :].repeat(8, 0),
             np.ones(2), np.ones(2), vptr, vidx, np.full(2, -1), np.zeros(0, dtype=np.uint8), np.zeros(0),
             1.0, 100.0, 0.0)  # fmt: skip
+
+    def call(mu, v_reg, cap):
+        f_int, ft, e, c, f = np.zeros((2, 3)), np.zeros((2, 3)), np.zeros(2), np.zeros(2, dtype=np.int64), np.zeros(2)
+        contact_forces(*args, f_int, e, c, f, v, v, mu, v_reg, cap, ft)
+        return f_int, ft
+
+    f_free, _ = call(0.0, 1e-6, 1e12)
+    # the normal force pushes 0 away from 1 (-x): f_int, the resisting force, is +10 N on it
+    np.testing.assert_allclose(f_free, [[10.0, 0.0, 0.0], [-10.0, 0.0, 0.0]], rtol=1e-12)
     for mu, v_reg in ((0.5, 1e-6), (0.2, 1e-6), (0.5, 2.0)):
-        f_int, ft = np.zeros((2, 3)), np.zeros((2, 3))
-        friction_forces(*args, mu, v_reg, 1e12, f_int, ft)
+        f_int, ft = call(mu, v_reg, 1e12)
         want = -mu * 10.0 * 2.0 / np.sqrt(2.0**2 + v_reg**2)  # regularised Coulomb on |v_t| = 2 m/s
         np.testing.assert_allclose(ft[0], [0.0, want, 0.0], rtol=1e-12, atol=1e-15)
         np.testing.assert_array_equal(ft[1], -ft[0])  # equal and opposite, bit for bit
-        np.testing.assert_array_equal(f_int, -ft)
+        np.testing.assert_array_equal(f_int, f_free - ft)
     # the cap: c <= cap mu_ij (mu_ij = 1/2 kg here)
-    f_int, ft = np.zeros((2, 3)), np.zeros((2, 3))
-    friction_forces(*args, 0.5, 1e-6, 0.1, f_int, ft)
+    _, ft = call(0.5, 1e-6, 0.1)
     np.testing.assert_allclose(ft[0], [0.0, -0.1 * 0.5 * 2.0, 0.0], rtol=1e-12)
 
 
