@@ -11,6 +11,7 @@ import math
 
 from numba import njit
 
+from arlequin.materials.elastic import cofactor
 from arlequin.materials.mazars import sym3_eigenvalues
 
 
@@ -74,15 +75,8 @@ def stretch_of_strain(E, U):
 @njit(cache=True)
 def pk2_of(U, P, S):
     """S (6,) = symmetric part of U^-1 P (PK2 from PK1 with F = U), order 11 22 33 12 23 13."""
-    m00 = U[1, 1] * U[2, 2] - U[1, 2] * U[2, 1]
-    m01 = U[0, 2] * U[2, 1] - U[0, 1] * U[2, 2]
-    m02 = U[0, 1] * U[1, 2] - U[0, 2] * U[1, 1]
-    m10 = U[1, 2] * U[2, 0] - U[1, 0] * U[2, 2]
-    m11 = U[0, 0] * U[2, 2] - U[0, 2] * U[2, 0]
-    m12 = U[0, 2] * U[1, 0] - U[0, 0] * U[1, 2]
-    m20 = U[1, 0] * U[2, 1] - U[1, 1] * U[2, 0]
-    m21 = U[0, 1] * U[2, 0] - U[0, 0] * U[2, 1]
-    m22 = U[0, 0] * U[1, 1] - U[0, 1] * U[1, 0]
+    # the adjugate of U: the transposed cofactor
+    m00, m10, m20, m01, m11, m21, m02, m12, m22 = cofactor(U)
     inv_det = 1.0 / (U[0, 0] * m00 + U[0, 1] * m10 + U[0, 2] * m20)
     # rows of U^-1 P (adjugate / det)
     A00 = (m00 * P[0, 0] + m01 * P[1, 0] + m02 * P[2, 0]) * inv_det

@@ -29,6 +29,22 @@ def green_lagrange(F):
 
 
 @njit(cache=True, inline="always")
+def cofactor(F):
+    """cof F = J F^-T at one point, row by row (c00, c01, c02, c10, ..., c22); J = F[0] . cof[0]."""
+    return (
+        F[1, 1] * F[2, 2] - F[1, 2] * F[2, 1],
+        F[1, 2] * F[2, 0] - F[1, 0] * F[2, 2],
+        F[1, 0] * F[2, 1] - F[1, 1] * F[2, 0],
+        F[0, 2] * F[2, 1] - F[0, 1] * F[2, 2],
+        F[0, 0] * F[2, 2] - F[0, 2] * F[2, 0],
+        F[0, 1] * F[2, 0] - F[0, 0] * F[2, 1],
+        F[0, 1] * F[1, 2] - F[0, 2] * F[1, 1],
+        F[0, 2] * F[1, 0] - F[0, 0] * F[1, 2],
+        F[0, 0] * F[1, 1] - F[0, 1] * F[1, 0],
+    )
+
+
+@njit(cache=True, inline="always")
 def svk_point(F, lam, mu, scale, P):
     """PK1 of St Venant-Kirchhoff at one point, stress multiplied by ``scale``; returns psi."""
     E00, E11, E22, E01, E02, E12 = green_lagrange(F)

@@ -81,7 +81,7 @@ from pydantic import model_validator
 
 from arlequin.deck.types import NonNegative, Positive, PositivePressure, fail, quantity
 from arlequin.materials.base import IsotropicSpec, Material
-from arlequin.materials.elastic import green_lagrange
+from arlequin.materials.elastic import cofactor, green_lagrange
 
 #: Damage belongs in the SPH zone; the FE zone stays elastic (METHOD.md section 6).
 PART_KINDS = ("sph",)
@@ -170,16 +170,7 @@ def hjc_point(F, p, st, dt, P1):
     """Update the history row ``st`` of one point, write its PK1 into ``P1``; returns psi."""
     G = p[0]
     E00, E11, E22, E01, E02, E12 = green_lagrange(F)
-    # cofactor of F: cof(F) = J F^-T
-    c00 = F[1, 1] * F[2, 2] - F[1, 2] * F[2, 1]
-    c01 = F[1, 2] * F[2, 0] - F[1, 0] * F[2, 2]
-    c02 = F[1, 0] * F[2, 1] - F[1, 1] * F[2, 0]
-    c10 = F[0, 2] * F[2, 1] - F[0, 1] * F[2, 2]
-    c11 = F[0, 0] * F[2, 2] - F[0, 2] * F[2, 0]
-    c12 = F[0, 1] * F[2, 0] - F[0, 0] * F[2, 1]
-    c20 = F[0, 1] * F[1, 2] - F[0, 2] * F[1, 1]
-    c21 = F[0, 2] * F[1, 0] - F[0, 0] * F[1, 2]
-    c22 = F[0, 0] * F[1, 1] - F[0, 1] * F[1, 0]
+    c00, c01, c02, c10, c11, c12, c20, c21, c22 = cofactor(F)  # cof F = J F^-T
     J = F[0, 0] * c00 + F[0, 1] * c01 + F[0, 2] * c02
     Jr = max(J, J_FLOOR)
     mu = 1.0 / Jr - 1.0
@@ -355,9 +346,8 @@ def onset_ratios(F, p, out):
     for i in prange(F.shape[0]):
         E00, E11, E22, E01, E02, E12 = green_lagrange(F[i])
         Fi = F[i]
-        J = (Fi[0, 0] * (Fi[1, 1] * Fi[2, 2] - Fi[1, 2] * Fi[2, 1])
-             - Fi[0, 1] * (Fi[1, 0] * Fi[2, 2] - Fi[1, 2] * Fi[2, 0])
-             + Fi[0, 2] * (Fi[1, 0] * Fi[2, 1] - Fi[1, 1] * Fi[2, 0]))  # fmt: skip
+        c00, c01, c02 = cofactor(Fi)[:3]
+        J = Fi[0, 0] * c00 + Fi[0, 1] * c01 + Fi[0, 2] * c02
         pr = p[1] * (1.0 / max(J, J_FLOOR) - 1.0)
         m = (E00 + E11 + E22) / 3.0
         xx = (E00 - m) ** 2 + (E11 - m) ** 2 + (E22 - m) ** 2 + 2.0 * (E01 * E01 + E02 * E02 + E12 * E12)
