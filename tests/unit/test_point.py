@@ -267,3 +267,35 @@ def test_command_writes_the_table_and_refuses_a_bad_path_without_a_traceback(dec
     res = runner.invoke(PT.point_cmd, [str(deck), "--material", "concrete", "--path", str(bad)])
     assert res.exit_code == 2
     assert "component 11 given twice" in res.output and "Traceback" not in res.output
+
+
+def test_an_hjc_point_in_uniaxial_strain_follows_the_compaction_curve(tmp_path):
+    """``arlequin point`` on the HJC concrete (arlequin/materials/hjc.py): uniaxial strain E11 to
+    -0.08 (mu past the crush strain, short of the lock), then back to -0.04. The pressure column
+    is the loading curve P_L(mu) while mu grows and the unloading line after; D grows with the
+    crushing and the deviator stays on the surface."""
+    from arlequin.materials import hjc as H
+
+    path = tmp_path / "hjc.yaml"
+    path.write_text(DECK.replace("material: concrete,", "material: hsc,").replace(
+        "materials:\n", "materials:\n  hsc: {model: hjc, density: 2300, young: 30 GPa, poisson: 0.22, "
+        "compressive_strength: 115 MPa, tensile_strength: 19.3 MPa}\n"))  # fmt: skip
+    hsc = PT.material_of_deck(path, "hsc")
+    res = PT.run_point(hsc, PT.parse_path(["time,E11,E22,E33", "0,0,0,0", "1e-3,-0.08,0,0", "2e-3,-0.04,0,0"]))
+    J = np.sqrt(1.0 + 2.0 * res.strain[:, 0])
+    mu = 1.0 / J - 1.0
+    p = hsc.params
+    pr = res.state[:, H.PRESSURE]
+    loading = res.time <= 1e-3
+    want = np.array([H.loading_pressure(m, p) for m in mu[loading]])
+    np.testing.assert_allclose(pr[loading], want, rtol=1e-9, atol=1e-3)
+    q = dict(zip(H.PARAM_NAMES, p))
+    assert mu[loading].max() > 10 * q["mu_c"] and mu[loading].max() < q["mu_pl"]
+    mu_max = mu[loading].max()
+    unloading = res.time > 1e-3
+    k_u = H.unloading_modulus(mu_max, p)
+    line = H.loading_pressure(mu_max, p) - k_u * (mu_max - mu[unloading])
+    np.testing.assert_allclose(pr[unloading], np.maximum(line, -q["T"] * (1 - res.state[unloading, H.DAMAGE])),
+                               rtol=1e-9, atol=1e-3)  # fmt: skip
+    assert np.all(np.diff(res.state[:, H.DAMAGE]) >= 0.0) and res.state[-1, H.DAMAGE] > 0.1
+    assert res.state[-1, H.CRUSH] > 0.0 and res.state[-1, H.PLASTIC] > 0.0
