@@ -2,16 +2,18 @@
 
 The FE zone of a coupling never damages (METHOD.md §6): where its strain would damage the SPH
 material it is glued to, the SPH zone was drawn too small. The guard evaluates that material's
-equivalent strain (arlequin/materials/mazars.py, ``mazars`` or ``dynamic`` as the material says)
+onset ratio, 1 at its damage threshold (Mazars: the equivalent strain over kappa0,
 
-    eps~(E),   E = (F^T F - I) / 2   (Green-Lagrange, at every integration point of the FE zone)
+    eps~(E) / kappa0,   E = (F^T F - I) / 2   (Green-Lagrange, ``mazars`` or ``dynamic`` as the
+                                               material says; arlequin/materials/mazars.py)
 
-from the deformation gradients F the FE zone keeps of its last force evaluation (one point per
-element for hex8_reduced, 2x2x2 for hex8_full), and the first time eps~ > kappa0 anywhere in
-the FE zone it acts once, as ``couplings[].fe_damage`` says:
+HJC: below), at every integration point of the FE zone, from the deformation gradients F the FE
+zone keeps of its last force evaluation (one point per element for hex8_reduced, 2x2x2 for
+hex8_full), and the first time the ratio passes 1 anywhere in the FE zone it acts once, as
+``couplings[].fe_damage`` says:
 
 * ``warn`` (default): one warning, naming the FE part, the element, the point's reference
-  position (m), the time (s) and eps~ / kappa0, into ``model.warnings`` (summary.json
+  position (m), the time (s) and the ratio, into ``model.warnings`` (summary.json
   ``warnings``) and to ``log`` (the command line: stderr);
 * ``stop``: the same text in ``model.warnings``, then :class:`GuardStop` (an
   :class:`arlequin.stepping.balance.Instability`): the run ends as an unstable one does, its files
@@ -20,14 +22,14 @@ the FE zone it acts once, as ``couplings[].fe_damage`` says:
 
 When: at the coarse times t^n (F is that of u^n; in a subcycled zone every element is evaluated
 there), every :attr:`FEDamageGuard.every` coarse steps (default 1). Cost: one pass over the
-points (eigenvalues in closed form, :func:`arlequin.materials.mazars.sym3_eigenvalues`), 10-12 ns
+points (Mazars: eigenvalues in closed form, :func:`arlequin.materials.mazars.sym3_eigenvalues`), 10-12 ns
 per point on 2 threads, 0.12-0.19 x the FE zone's own force evaluation; on decks/slab_impact.yaml
 (14409 one-point elements) 0.13 ms per check against 75-170 ms per step (0.1-0.2 %).
 
-Only a material with a damage threshold has a guard: Mazars (kappa0 and the equivalent strain in
-its packed parameters, :data:`arlequin.materials.mazars.PARAM_NAMES`), or a material module that
-measures its own onset (``onset_ratios``, ``ONSET``: HJC's max(q / Y(P, 0), P / P_crush, -P / T)
-of an elastic point, arlequin/materials/hjc.py; its warning names that ratio).
+Only a material whose module measures its onset of damage has a guard (``onset_ratios``,
+``ONSET``): Mazars, eps~ / kappa0 (kappa0 and the equivalent strain in its packed parameters,
+:data:`arlequin.materials.mazars.PARAM_NAMES`); HJC, max(q / Y(P, 0), P / P_crush, -P / T) of an
+elastic point (arlequin/materials/hjc.py). The warning names the ratio.
 """
 
 from __future__ import annotations
@@ -36,46 +38,18 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit, prange
 
 from arlequin.fe.hex8 import gauss_rule, shape_functions
-from arlequin.materials import mazars
-from arlequin.materials.elastic import green_lagrange
 from arlequin.stepping.balance import Instability
 
 MODES = ("warn", "stop", "off")
-_NU = mazars.PARAM_NAMES.index("poisson")
-_KAPPA0 = mazars.PARAM_NAMES.index("kappa0")
-_DYNAMIC = mazars.PARAM_NAMES.index("dynamic")
-
-
-@njit(cache=True, parallel=True)
-def equivalent_strains(F, nu, dynamic, out):
-    """out[q] = eps~ of E(F[q]) for every point q: F (nq, 3, 3), out (nq,) (-).
-
-    Mazars' equivalent strain (dynamic False) or the paper's (True) of the principal
-    Green-Lagrange strains, with the SPH material's Poisson ratio ``nu``
-    (:func:`arlequin.materials.mazars.equivalent_strain`). Each point is its own: the same bits
-    for any thread count.
-    """
-    for q in prange(F.shape[0]):
-        E00, E11, E22, E01, E02, E12 = green_lagrange(F[q])
-        e0, e1, e2 = mazars.sym3_eigenvalues(E00, E11, E22, E01, E02, E12)
-        out[q] = mazars.equivalent_strain(e0, e1, e2, nu, dynamic)
-
-
-def damage_threshold(material) -> tuple[float, float, bool] | None:
-    """(kappa0, nu, dynamic) of a material with a damage threshold (Mazars), else None."""
-    if material.model != "mazars":
-        return None
-    p = material.params
-    return float(p[_KAPPA0]), float(p[_NU]), bool(p[_DYNAMIC] > 0.5)
 
 
 def onset_rule(material):
-    """(kernel, label) of a material module that measures its own onset of damage, else None:
-    ``onset_ratios(F, params, out)`` puts 1 at the threshold (out (nq,) -), ``ONSET`` names it
-    (arlequin/materials/hjc.py)."""
+    """(kernel, label) of a material whose module measures its onset of damage, else None:
+    ``onset_ratios(F, params, out)`` puts 1 at the threshold (out (nq,) -) and ``ONSET`` names the
+    ratio (Mazars: eps~ / kappa0, arlequin/materials/mazars.py; HJC: its distance to the onset of
+    flow, crushing or cracking, arlequin/materials/hjc.py)."""
     from arlequin.materials import MATERIALS
 
     module = MATERIALS.get(material.model)
@@ -95,7 +69,8 @@ class FEDamageGuard:
     """Watch FE zone ``zone`` (index into model.zones, physics ``fe``: its FEZone) against the
     damage threshold of the SPH material ``material`` (deck name) of coupling ``coupling``.
 
-    ``mode`` "warn" | "stop"; ``kappa0`` (-), ``nu`` (-), ``dynamic`` define eps~; ``every``
+    ``mode`` "warn" | "stop"; ``onset(F, params, out)`` the material's onset ratios
+    (:func:`onset_rule`) with its ``params``, and ``what`` their name in the message; ``every``
     coarse steps between two checks; ``log(message)`` (None: none) gets the warning as it is
     found. ``fired`` is True once the guard has acted; ``message`` its text.
     """
@@ -105,14 +80,11 @@ class FEDamageGuard:
     fe: object
     material: str
     mode: str
-    kappa0: float
-    nu: float
-    dynamic: bool
+    onset: Callable
+    params: np.ndarray
+    what: str
     every: int = 1
     log: Callable[[str], None] | None = None
-    #: a material that measures its own onset (:func:`onset_rule`): its kernel, params and label;
-    #: None: the Mazars equivalent strain over kappa0
-    onset: tuple | None = None
     fired: bool = False
     message: str | None = None
     _eps: np.ndarray = field(default=None, repr=False)
@@ -123,18 +95,12 @@ class FEDamageGuard:
         self._eps = np.zeros(self.fe.F.shape[0])
 
     def check(self, model, step: int, t: float) -> None:
-        """At the top of ``step`` (t = t^n, F of u^n): act the first time eps~ > kappa0."""
+        """At the top of ``step`` (t = t^n, F of u^n): act the first time the onset ratio passes 1."""
         if self.fired or step % (model.substeps * self.every) != 0:
             return
-        if self.onset is None:
-            equivalent_strains(self.fe.F, self.nu, self.dynamic, self._eps)
-            what, scale = "equivalent strain / kappa0", self.kappa0
-        else:
-            kernel, params, what = self.onset
-            kernel(self.fe.F, params, self._eps)
-            scale = 1.0
+        self.onset(self.fe.F, self.params, self._eps)
         q = int(np.argmax(self._eps))
-        ratio = float(self._eps[q]) / scale
+        ratio = float(self._eps[q])
         if not ratio > 1.0:
             return
         self.fired = True
@@ -147,7 +113,7 @@ class FEDamageGuard:
             f"coupled SPH material {self.material}: element {e}"
             + (f" (point {k})" if nq > 1 else "")
             + f" at X = [{where[0]:.6g}, {where[1]:.6g}, {where[2]:.6g}] m, t = {t:.6g} s, "
-            f"{what} = {ratio:.4g}; the FE zone stays elastic: the SPH zone was "
+            f"{self.what} = {ratio:.4g}; the FE zone stays elastic: the SPH zone was "
             "drawn too small")
         model.warnings.append(self.message)
         if self.mode == "stop":
@@ -193,16 +159,12 @@ def build_guards(deck, zones, overlaps) -> list[FEDamageGuard]:
         mode = ov.spec.fe_damage
         zf, zs = zones[index[ov.fe]], zones[index[ov.sph]]
         sph_material = zs.physics.material
-        threshold = damage_threshold(sph_material)
         rule = onset_rule(sph_material)
         material = deck.parts[ov.sph].material
-        if mode == "off" or (threshold is None and rule is None) or (ov.fe, material) in seen:
+        if mode == "off" or rule is None or (ov.fe, material) in seen:
             continue
         seen.add((ov.fe, material))
-        if threshold is not None:
-            kappa0, nu, dynamic = threshold
-            out.append(FEDamageGuard(ov.label, index[ov.fe], zf.physics, material, mode, kappa0, nu, dynamic))
-        else:
-            out.append(FEDamageGuard(ov.label, index[ov.fe], zf.physics, material, mode, 1.0, 0.0, False,
-                                     onset=(rule[0], sph_material.params, rule[1])))
+        kernel, what = rule
+        out.append(FEDamageGuard(ov.label, index[ov.fe], zf.physics, material, mode, kernel,
+                                 sph_material.params, what))
     return out

@@ -449,6 +449,28 @@ def mazars_stress(F, params, state, dt, P, psi):
         psi[q] = mazars_point(F[q], params, state[q], dt, P[q])
 
 
+#: What :func:`onset_ratios` measures (the fe_damage guard's message, arlequin/coupling/fe_damage.py).
+ONSET = "equivalent strain / kappa0"
+
+
+@njit(cache=True, parallel=True)
+def onset_ratios(F, params, out):
+    """out[q] = eps~(E(F[q])) / kappa0 (-) for every point q: 1 at the damage threshold.
+
+    The material's equivalent strain (Mazars' or the paper's, as ``params`` say) of the principal
+    Green-Lagrange strains, with its Poisson ratio (the guard of an elastic FE zone glued to a
+    Mazars SPH zone, arlequin/coupling/fe_damage.py). Each point is its own: the same bits for any
+    thread count.
+    """
+    nu = params[3]
+    kappa0 = params[4]
+    dynamic = params[10] > 0.5
+    for q in prange(F.shape[0]):
+        E00, E11, E22, E01, E02, E12 = green_lagrange(F[q])
+        e0, e1, e2 = sym3_eigenvalues(E00, E11, E22, E01, E02, E12)
+        out[q] = equivalent_strain(e0, e1, e2, nu, dynamic) / kappa0
+
+
 def pack_params(
     young: float,
     poisson: float,
