@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from arlequin.deck import schema
 from arlequin.deck.errors import NO_VALUE, UnitError
-from arlequin.deck.schema import FEATURE_NAMES, NOT_AVAILABLE_YET, OutputSpec, TimeSpec
+from arlequin.deck.schema import OutputSpec, TimeSpec
 from arlequin.deck.source import _Source
 from arlequin.deck.units import DIMENSIONS, to_si_any
 
@@ -127,8 +127,8 @@ def _check_part_materials(src: _Quiet, materials: dict, parts: dict, kinds: dict
 
 def _part_kinds(model: str) -> tuple[str, ...]:
     """The part kinds a material model may be used by: its module's ``PART_KINDS`` (a damaging
-    model declares ``("sph",)``), by default fe and sph; () for a model not in the registry (the
-    schema reports that one)."""
+    model declares ``("sph",)``), by default fe and sph; every kind for a model not in the
+    registry (the schema reports that one, so no second message here)."""
     from arlequin.materials import MATERIALS
 
     module = MATERIALS.get(model)
@@ -256,11 +256,3 @@ def _cross_check(data: dict, validated: dict, src_: _Source) -> None:
     _check_crater(src, data, output, parts, kinds)
     _check_reference_extrema(src, data, probes)
     _check_fields_every(src, validated)
-
-
-def _check_available(data: dict, src: _Source) -> None:
-    """Refuse, with its path, each use of a feature of :data:`NOT_AVAILABLE_YET` (none today: the
-    last one, friction between SPH particles, landed in the sixth session). A gated feature adds
-    its test here: ``src.add(path, f"not available yet: {FEATURE_NAMES[name]} lands with a later
-    issue")`` where ``name in NOT_AVAILABLE_YET``."""
-    assert not NOT_AVAILABLE_YET - set(FEATURE_NAMES), "every gated feature has a name"

@@ -27,7 +27,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from arlequin.deck import schema
-from arlequin.deck.crosscheck import _check_available, _cross_check, _items
+from arlequin.deck.crosscheck import _cross_check, _items
 from arlequin.deck.errors import FROM_OVERRIDE, DeckError, Issue
 from arlequin.deck.overrides import _apply_override
 from arlequin.deck.reading import (
@@ -171,7 +171,6 @@ def _load(
         else:
             validated = _validate_sections(data, base_dir, src)
             _cross_check(data, validated, src)
-            _check_available(data, src)
     if src.issues:
         raise DeckError(issue for _, issue in sorted(enumerate(src.issues), key=_sort_key))
 

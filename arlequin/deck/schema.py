@@ -83,8 +83,10 @@ from arlequin.deck.types import (
 from arlequin.deck.units import is_quantity_text, split_quantity, to_si, to_si_any
 
 # --------------------------------------------------------------------------------------------
-# Features the schema knows but the program cannot run yet. A deck that uses one is refused with
-# "not available yet: <feature> lands with a later issue". Remove a name when its feature lands.
+# Features the schema knows but the program cannot run yet (none today: friction between SPH
+# particles, the last one, landed in the sixth session). A gated feature gets a name here and a
+# check in arlequin/deck/crosscheck.py that refuses its use with "not available yet: <feature>
+# lands with a later issue"; remove both when the feature lands.
 # --------------------------------------------------------------------------------------------
 NOT_AVAILABLE_YET: frozenset[str] = frozenset()
 #: How each gated feature is named in the message.
