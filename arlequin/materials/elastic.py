@@ -45,6 +45,18 @@ def cofactor(F):
 
 
 @njit(cache=True, inline="always")
+def pk1_of_pk2(F, S00, S11, S22, S01, S02, S12, P):
+    """P = F S at one point, S symmetric given by its six components (Pa)."""
+    for i in range(3):
+        Fi0 = F[i, 0]
+        Fi1 = F[i, 1]
+        Fi2 = F[i, 2]
+        P[i, 0] = Fi0 * S00 + Fi1 * S01 + Fi2 * S02
+        P[i, 1] = Fi0 * S01 + Fi1 * S11 + Fi2 * S12
+        P[i, 2] = Fi0 * S02 + Fi1 * S12 + Fi2 * S22
+
+
+@njit(cache=True, inline="always")
 def svk_point(F, lam, mu, scale, P):
     """PK1 of St Venant-Kirchhoff at one point, stress multiplied by ``scale``; returns psi."""
     E00, E11, E22, E01, E02, E12 = green_lagrange(F)
@@ -55,13 +67,7 @@ def svk_point(F, lam, mu, scale, P):
     S01 = scale * 2.0 * mu * E01
     S02 = scale * 2.0 * mu * E02
     S12 = scale * 2.0 * mu * E12
-    for i in range(3):
-        Fi0 = F[i, 0]
-        Fi1 = F[i, 1]
-        Fi2 = F[i, 2]
-        P[i, 0] = Fi0 * S00 + Fi1 * S01 + Fi2 * S02
-        P[i, 1] = Fi0 * S01 + Fi1 * S11 + Fi2 * S12
-        P[i, 2] = Fi0 * S02 + Fi1 * S12 + Fi2 * S22
+    pk1_of_pk2(F, S00, S11, S22, S01, S02, S12, P)
     ee = E00 * E00 + E11 * E11 + E22 * E22 + 2.0 * (E01 * E01 + E02 * E02 + E12 * E12)
     return scale * (0.5 * lam * tr * tr + mu * ee)
 

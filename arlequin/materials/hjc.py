@@ -81,7 +81,7 @@ from pydantic import model_validator
 
 from arlequin.deck.types import NonNegative, Positive, PositivePressure, fail, quantity
 from arlequin.materials.base import IsotropicSpec, Material
-from arlequin.materials.elastic import cofactor, green_lagrange
+from arlequin.materials.elastic import cofactor, green_lagrange, pk1_of_pk2
 
 #: Damage belongs in the SPH zone; the FE zone stays elastic (METHOD.md section 6).
 PART_KINDS = ("sph",)
@@ -307,22 +307,18 @@ def hjc_point(F, p, st, dt, P1):
     st[22] = S01
     st[23] = S02
     st[24] = S12
-    # P1 = -P cof(F) + F S_d
-    d00 = 2.0 * G * x00
-    d11 = 2.0 * G * x11
-    d22 = 2.0 * G * x22
-    d01 = 2.0 * G * x01
-    d02 = 2.0 * G * x02
-    d12 = 2.0 * G * x12
-    P1[0, 0] = F[0, 0] * d00 + F[0, 1] * d01 + F[0, 2] * d02 - pr * c00
-    P1[0, 1] = F[0, 0] * d01 + F[0, 1] * d11 + F[0, 2] * d12 - pr * c01
-    P1[0, 2] = F[0, 0] * d02 + F[0, 1] * d12 + F[0, 2] * d22 - pr * c02
-    P1[1, 0] = F[1, 0] * d00 + F[1, 1] * d01 + F[1, 2] * d02 - pr * c10
-    P1[1, 1] = F[1, 0] * d01 + F[1, 1] * d11 + F[1, 2] * d12 - pr * c11
-    P1[1, 2] = F[1, 0] * d02 + F[1, 1] * d12 + F[1, 2] * d22 - pr * c12
-    P1[2, 0] = F[2, 0] * d00 + F[2, 1] * d01 + F[2, 2] * d02 - pr * c20
-    P1[2, 1] = F[2, 0] * d01 + F[2, 1] * d11 + F[2, 2] * d12 - pr * c21
-    P1[2, 2] = F[2, 0] * d02 + F[2, 1] * d12 + F[2, 2] * d22 - pr * c22
+    # P1 = F S_d - P cof(F)
+    g2 = 2.0 * G
+    pk1_of_pk2(F, g2 * x00, g2 * x11, g2 * x22, g2 * x01, g2 * x02, g2 * x12, P1)
+    P1[0, 0] -= pr * c00
+    P1[0, 1] -= pr * c01
+    P1[0, 2] -= pr * c02
+    P1[1, 0] -= pr * c10
+    P1[1, 1] -= pr * c11
+    P1[1, 2] -= pr * c12
+    P1[2, 0] -= pr * c20
+    P1[2, 1] -= pr * c21
+    P1[2, 2] -= pr * c22
     return psi
 
 

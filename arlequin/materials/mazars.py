@@ -105,7 +105,7 @@ from arlequin.deck.types import (
 )
 from arlequin.deck.types import Spec as _DeckSpec
 from arlequin.materials.base import IsotropicSpec, Material
-from arlequin.materials.elastic import green_lagrange
+from arlequin.materials.elastic import green_lagrange, pk1_of_pk2
 
 #: The part kinds that may use the model (arlequin/deck/crosscheck.py): damage belongs in the SPH
 #: zone, the FE zone stays elastic (METHOD.md section 6).
@@ -432,13 +432,7 @@ def mazars_point(F, params, st, dt, P):
             + 2.0 * ((w_old01 + S01) * d01 + (w_old02 + S02) * d02 + (w_old12 + S12) * d12)
         )
         st[3] += w - (psi - psi_old)
-    for i in range(3):
-        Fi0 = F[i, 0]
-        Fi1 = F[i, 1]
-        Fi2 = F[i, 2]
-        P[i, 0] = Fi0 * S00 + Fi1 * S01 + Fi2 * S02
-        P[i, 1] = Fi0 * S01 + Fi1 * S11 + Fi2 * S12
-        P[i, 2] = Fi0 * S02 + Fi1 * S12 + Fi2 * S22
+    pk1_of_pk2(F, S00, S11, S22, S01, S02, S12, P)
     return psi
 
 

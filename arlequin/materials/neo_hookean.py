@@ -21,6 +21,7 @@ from typing import Literal
 from numba import njit, prange
 
 from arlequin.materials.base import IsotropicSpec, Material, isotropic_hyperelastic
+from arlequin.materials.elastic import cofactor
 
 
 @njit(cache=True, inline="always")
@@ -34,16 +35,7 @@ def neo_hookean_point(F, lam, mu, P):
     a, b, c = F[0, 0], F[0, 1], F[0, 2]
     d, e, f = F[1, 0], F[1, 1], F[1, 2]
     g, h, k = F[2, 0], F[2, 1], F[2, 2]
-    # cofactor matrix: F^-T = cof(F) / J
-    c00 = e * k - f * h
-    c01 = f * g - d * k
-    c02 = d * h - e * g
-    c10 = c * h - b * k
-    c11 = a * k - c * g
-    c12 = b * g - a * h
-    c20 = b * f - c * e
-    c21 = c * d - a * f
-    c22 = a * e - b * d
+    c00, c01, c02, c10, c11, c12, c20, c21, c22 = cofactor(F)  # F^-T = cof(F) / J
     J = a * c00 + b * c01 + c * c02
     if not J > 0.0:
         for i in range(3):
