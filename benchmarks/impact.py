@@ -25,6 +25,8 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parent.parent
 DECK = ROOT / "decks" / "slab_impact.yaml"
 
@@ -78,8 +80,10 @@ def ndrc_depth(mass: float, diameter: float, speed: float, fc: float, crh: float
     return ratio * diameter, nose
 
 
-def run(overrides: list[str]) -> dict:
-    """Run the deck with ``overrides`` (no field output); return its summary with the wall time."""
+def run(overrides: list[str], tables: tuple[str, ...] = ()) -> dict:
+    """Run the deck with ``overrides`` (no field output); return its summary with the wall time
+    and, under ``"tables"``, the columns of each result table named in ``tables`` ("probes",
+    "energy": {"probes.time": array, ...})."""
     from arlequin.app.runner import run_deck
     from arlequin.deck import load_deck
 
@@ -91,6 +95,11 @@ def run(overrides: list[str]) -> dict:
             summary = run_deck(deck, out, quiet=True)
         except Exception as exc:  # an unstable run is a row of the table, not the end of it
             summary = {"finished": False, "error": f"{type(exc).__name__}: {exc}"}
+        summary["tables"] = {}
+        for name in tables:
+            if (out / f"{name}.csv").exists():
+                a = np.genfromtxt(out / f"{name}.csv", delimiter=",", names=True)
+                summary["tables"].update({f"{name}.{k}": a[k] for k in a.dtype.names})
         # no result file may hold a NaN or an infinity, whether the run finished or stopped
         summary["non_finite_files"] = sorted(
             f.name for f in out.glob("*.csv")

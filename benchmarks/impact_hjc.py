@@ -31,13 +31,12 @@ import argparse
 import math
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from impact import DECK, EXPERIMENT, ROOT, finish, preamble  # noqa: E402
+from impact import DECK, EXPERIMENT, ROOT, finish, preamble, run  # noqa: E402
 from impact_strength import forrestal_depth  # noqa: E402
 
 HJC = ("materials.hsc={model: hjc, density: 2300, young: 30 GPa, poisson: 0.22, "
@@ -74,29 +73,6 @@ NOSE = [
     ("HJC, bonds never broken", [HJC % "", KEEP_BONDS]),
 ]
 MASS, RADIUS, CRH = 0.015, 0.0063, 3.0
-
-
-def histories(overrides: list[str]) -> tuple[dict, dict]:
-    """Run with ``overrides``; return (summary, {probe and energy columns})."""
-    from arlequin.app.runner import run_deck
-    from arlequin.deck import load_deck
-
-    deck = load_deck(DECK, [*overrides, "output.fields=null"])
-    t0 = time.perf_counter()
-    with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "run"
-        try:
-            summary = run_deck(deck, out, quiet=True)
-        except Exception as exc:
-            summary = {"finished": False, "error": f"{type(exc).__name__}: {exc}"}
-        cols = {}
-        for name in ("probes", "energy"):
-            f = out / f"{name}.csv"
-            if f.exists():
-                a = np.genfromtxt(f, delimiter=",", names=True)
-                cols.update({f"{name}.{k}": a[k] for k in a.dtype.names})
-    summary["bench_wall_time"] = time.perf_counter() - t0
-    return summary, cols
 
 
 def resistance(cols: dict, t0: float = 20e-6, t1: float = 100e-6) -> float:
@@ -183,8 +159,8 @@ def main(argv=None) -> int:
                   "Energy shares are the largest value each column of energy.csv reaches over the initial energy.", "",
                   *table]
         for label, ov in cases:
-            s, cols = histories(ov)
-            lines.append(against_experiment_row(label, s, cols))
+            s = run(ov, ("probes", "energy"))
+            lines.append(against_experiment_row(label, s, s["tables"]))
             print(lines[-1], flush=True)
         lines.append("")
     if "nose" in only:

@@ -518,6 +518,8 @@ class ParticleContact:
         if own not in self._ft:
             self._ft[own] = np.zeros((zo.n, 3))
             self._ft_prev[own] = np.zeros((zo.n, 3))
+        if not zp.physics.planes:  # no mirror images: the candidates are the particles
+            return zo.v, zp.v, self._ft[own]
         w = self._w.get(other)
         if w is None or w.shape[0] != zp.physics.n_all:
             w = self._w[other] = np.empty((zp.physics.n_all, 3))
