@@ -498,3 +498,29 @@ class _Fric(Observer):
         z = model.zones[0]
         vx = float(np.sum(z.mass * (z.v[:, 0] + 0.5 * dt * z.a[:, 0])) / np.sum(z.mass))
         self.rows.append([bal.total, *bal.momentum, vx, bal.friction])
+
+
+def test_friction_with_a_symmetry_plane_gives_the_full_model_s_half(tmp_path):
+    """The colliding blocks centred on x = 0, sliding along y (parallel to the plane) with
+    friction 0.5, then their halves x > 0 with the plane mirrored: the mirror images carry the
+    reflected velocities, so the half moves as the full model's half and dissipates half of its
+    friction energy."""
+    full = SLIDE.replace("{velocity: [1.5, 0, 2], parts: [lower]}", "{velocity: [0, 1.5, 2], parts: [lower]}")
+    full = full.replace('min: [0, 0, 0], max: ["4 mm"', 'min: ["-2 mm", 0, 0], max: ["2 mm"').replace(
+        'min: ["0.5 mm", "0.5 mm", "4.5 mm"], max: ["4.5 mm"', 'min: ["-2 mm", "0.5 mm", "4.5 mm"], max: ["2 mm"')
+    full = full.replace("  - {parts: [lower, upper]}", "  - {parts: [lower, upper], friction: 0.5}")
+    half = full.replace('min: ["-2 mm"', "min: [0").replace(
+        "contacts:", "constraints:\n  - {symmetry: x, where: {plane: {x: 0}}}\ncontacts:")
+    out = []
+    for text in (full, half):
+        rows = _Fric()
+        model, _ = run_observed(rows, text, tmp_path, ["time.end=0.3 ms"])
+        out.append((model, np.array(rows.rows)))
+    (mf, rf), (mh, rh) = out
+    assert [z.physics.n_all for z in mh.zones] == [64, 64]
+    assert rf[-1, 5] > 0.005 * rf[0, 0]  # friction acted (0.9 % of the energy by 0.3 ms)
+    np.testing.assert_allclose(rh[:, 5], 0.5 * rf[:, 5], rtol=1e-9, atol=1e-12 * rf[-1, 5])
+    for zf, zh in zip(mf.zones, mh.zones):
+        at = {tuple(np.round(x / S * 2).astype(int)): i for i, x in enumerate(zf.X)}
+        same = np.array([at[tuple(np.round(x / S * 2).astype(int))] for x in zh.X])
+        assert np.max(np.abs(zh.u - zf.u[same])) < 1e-10 * np.max(np.abs(zf.u))
