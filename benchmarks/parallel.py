@@ -1,21 +1,21 @@
 """Speed, counts and memory of a run decomposed over MPI (issue 21) -> benchmarks/parallel.md.
 
-    python benchmarks/parallel.py [--timing] [--counts] [--spacings 1e-3 5e-4] [--runs 3]
+    python benchmarks/parallel.py [--timing] [--counts] [--full] [--spacings 1e-3 5e-4] [--runs 3]
 
---timing  a decomposable deck (decks/bar_mixed.yaml, 40 000 particles and 936 FE nodes, 30 us,
-          no fields) run alternately as 1 rank x 2 numba threads and 2 ranks x 1 thread, --runs
-          times each, on this machine; loop time per step, the exchange phase per step (rank 0),
-          and the peak memory per rank at 1, 2 and 3 ranks. Run it on a quiet machine.
---counts  the full (not quarter) slab of decks/slab_impact.yaml at each spacing: its SPH core
-          (120 x 120 x 60 mm lattice) and its FE slab (5 mm hexahedra, the core's hole),
-          partitioned for N = 2 .. 1024 without running: owned points, ghosts (SPH layer 1,
-          computed again, and layer 2, read only; FE ghost nodes and elements computed on both
-          sides), neighbour ranks, bytes per step; then the parallel efficiency predicted from
-          these counts, the per-point costs measured here and two stated networks.
-
-The slab itself does not run decomposed yet (contacts, fracture, symmetry planes are refused:
-arlequin/parallel/decompose.py), so the counts are of its geometry: what a decomposed slab run
-would exchange.
+--timing  the quarter slab of decks/slab_impact.yaml at 1 mm (216 000 particles, the issue's
+          case), its first --end of impact (default 30 us, no fields), run alternately as 1 rank x
+          2 numba threads and 2 ranks x 1 thread, --runs times each, on this machine: loop time
+          per step, each exchange per step (rank 0: the forward scatter and the speed reduction,
+          the coupling's gather, the particle contact's gather), and the peak memory per rank at
+          1, 2 and 3 ranks (bar_mixed, 2 us). Run it on a quiet machine.
+--counts  the full (not quarter) slab at each spacing: its SPH core (120 x 120 x 60 mm lattice) and
+          its FE slab (5 mm hexahedra, the core's hole), partitioned for N = 2 .. 1024 without
+          running: owned points, ghosts (SPH layer 1, computed again, and layer 2, read only; FE
+          ghost nodes and elements computed on both sides), neighbour ranks, bytes per step; then
+          the parallel efficiency predicted from these counts, the per-point costs measured here
+          and two stated networks.
+--full    the full slab at 1 mm on 2 ranks (1 thread each), 150 us, no fields, and the quarter
+          slab at 1 mm on 1 rank x 2 threads: wall time, depth of penetration and crater of each.
 """
 
 from __future__ import annotations
@@ -48,46 +48,97 @@ NETWORKS = (("fast (1 us, 10 GB/s: InfiniBand-class)", 1e-6, 10e9),
 SMALL_COLLECTIVES = 4
 #: bytes of a rank's arrays per SPH particle and per FE node kept (see counts())
 SPH_BYTES, FE_BYTES = 3.33e3, 0.87e3
+#: bytes per particle the particle contact gathers on every rank each step (u, 3 float64; twice
+#: that with friction): arlequin/parallel/particle_contact.py
+CONTACT_BYTES = 24
+#: the slab deck's 1 mm runs: the quarter model as shipped, and the full slab (no symmetry plane
+#: through the shot line: the core and the slab mirrored across x = 0 and y = 0)
+QUARTER_1MM = ["parts.core.spacing=1mm"]
+FULL_SLAB = (
+    ('region: {box: {min: [0, 0, "90 mm"], max: ["60 mm", "60 mm", "150 mm"]}}',
+     'region: {box: {min: ["-60 mm", "-60 mm", "90 mm"], max: ["60 mm", "60 mm", "150 mm"]}}'),
+    ('box: {min: [0, 0, 0], max: ["150 mm", "85 mm", "150 mm"], cells: [30, 17, 30]}',
+     'box: {min: ["-150 mm", "-85 mm", 0], max: ["150 mm", "85 mm", "150 mm"], cells: [60, 34, 30]}'),
+    ('- box: {min: [0, 0, "95 mm"], max: ["55 mm", "55 mm", "150 mm"]}',
+     '- box: {min: ["-55 mm", "-55 mm", "95 mm"], max: ["55 mm", "55 mm", "150 mm"]}'),
+    ("  - {symmetry: x, where: {plane: {x: 0}}}\n  - {symmetry: y, where: {plane: {y: 0}}}\n", ""),
+)
 
 
 # ---------------------------------------------------------------------------- timing
-def _run(ranks: int, threads: int, out: Path, end: str) -> dict:
+def _run(ranks: int, threads: int, out: Path, sets: list[str], deck: Path | None = None) -> dict:
     env = dict(os.environ, NUMBA_NUM_THREADS=str(threads))
-    cmd = [sys.executable, "-m", "arlequin", "run", str(ROOT / "decks" / "bar_mixed.yaml"), "-q", "-o", str(out),
-           "--set", f"time.end={end}", "--set", "output.fields=null"]
+    deck = deck or ROOT / "decks" / "slab_impact.yaml"
+    cmd = [sys.executable, "-m", "arlequin", "run", str(deck), "-q", "-o", str(out),
+           *[x for a in ["output.fields=null", *sets] for x in ("--set", a)]]
     if ranks > 1:
         cmd = ["mpiexec", "-n", str(ranks), *cmd]
     subprocess.run(cmd, env=env, check=True, cwd=ROOT, capture_output=True)
     return json.loads((out / "summary.json").read_text())
 
 
+#: the exchanges a step makes, as the solver's timer names them (rank 0's wall_time_phases)
+EXCHANGES = ("exchange", "coupling", "contact")
+
+
 def timing(runs: int, end: str) -> list[str]:
-    lines = ["## Timing: decks/bar_mixed.yaml, 30 us (528 steps), no fields", "",
+    lines = [f"## Timing: decks/slab_impact.yaml, quarter, 1 mm (216 000 particles), first {end} s, no fields", "",
              f"`lscpu` model: {_cpu()}; load average before: {os.getloadavg()}", "",
-             "| run | layout | loop s/step | exchange s/step (rank 0) | wall s |", "|---|---|---|---|---|"]
+             "| run | layout | steps | loop ms/step | forward + speed ms/step | coupling ms/step | contact ms/step | wall s |",
+             "|---|---|---|---|---|---|---|---|"]
     per = {(1, 2): [], (2, 1): []}
+    sets = [*QUARTER_1MM, f"time.end={end}"]
     with tempfile.TemporaryDirectory() as tmp:
-        _run(1, 2, Path(tmp) / "warm", "1e-6")  # the kernel cache warm for both layouts
+        _run(1, 2, Path(tmp) / "warm", ["time.max_steps=3"])  # the kernel cache warm for both layouts
         for i in range(runs):
             for ranks, threads in ((1, 2), (2, 1)):
-                s = _run(ranks, threads, Path(tmp) / f"r{i}_{ranks}", end)
-                per_step = s["loop_time"] / s["steps_taken"]
-                exch = s["wall_time_phases"].get("exchange", 0.0) / s["steps_taken"]
+                s = _run(ranks, threads, Path(tmp) / f"r{i}_{ranks}", sets)
+                n = s["steps_taken"]
+                per_step = s["loop_time"] / n
+                ph = s["wall_time_phases"]
                 per[ranks, threads].append(per_step)
-                lines.append(f"| {i + 1} | {ranks} rank x {threads} thread{'s' if threads > 1 else ''} | "
-                             f"{per_step * 1e3:.3f} ms | {exch * 1e3:.3f} ms | {s['wall_time']:.2f} |")
+                lines.append(f"| {i + 1} | {ranks} rank x {threads} thread{'s' if threads > 1 else ''} | {n} | "
+                             f"{per_step * 1e3:.2f} | " + " | ".join(f"{ph.get(k, 0.0) / n * 1e3:.2f}" for k in EXCHANGES)
+                             + f" | {s['wall_time']:.1f} |")
         lines.append("")
         a, b = np.median(per[1, 2]), np.median(per[2, 1])
-        lines.append(f"Median loop time per step: 1 x 2 threads {a * 1e3:.3f} ms, 2 x 1 thread {b * 1e3:.3f} ms: "
+        lines.append(f"Median loop time per step: 1 x 2 threads {a * 1e3:.2f} ms, 2 x 1 thread {b * 1e3:.2f} ms: "
                      f"the MPI run at {a / b:.2f} x the threaded run's speed (target >= 0.9). "
-                     f"Load average after: {os.getloadavg()}.")
-        lines += ["", "Peak memory per rank (resident, the whole model's build included):", "",
+                     f"Load average after: {os.getloadavg()}. The coupling and contact columns are "
+                     "those phases whole (their gathers and their arithmetic); on 1 rank they hold no exchange.")
+        lines += ["", "Peak memory per rank (resident, the whole model's build included; bar_mixed, 2 us):", "",
                   "| ranks | peak RSS per rank (MiB) |", "|---|---|"]
-        _run(1, 1, Path(tmp) / "warm1", "1e-6")  # the 1-thread cost calibration, cached first
+        bar = ROOT / "decks" / "bar_mixed.yaml"
+        _run(1, 1, Path(tmp) / "warm1", ["time.end=1e-6"], bar)  # the 1-thread cost calibration, cached first
         for ranks in (1, 2, 3):
-            s = _run(ranks, 1, Path(tmp) / f"mem{ranks}", "2e-6")
+            s = _run(ranks, 1, Path(tmp) / f"mem{ranks}", ["time.end=2e-6"], bar)
             peaks = s["ranks"]["peak_rss_bytes"] if ranks > 1 else [s["peak_rss_bytes"]]
             lines.append(f"| {ranks} | {', '.join(f'{p / 2**20:.0f}' for p in peaks)} |")
+    return lines
+
+
+def full(end: str = "150e-6") -> list[str]:
+    """The full slab at 1 mm on 2 ranks against the quarter slab at 1 mm on 1 rank x 2 threads."""
+    text = (ROOT / "decks" / "slab_impact.yaml").read_text()
+    for old, new in FULL_SLAB:
+        assert old in text, old
+        text = text.replace(old, new)
+    lines = ["## The full slab at 1 mm on 2 ranks against the quarter slab", "",
+             f"`lscpu` model: {_cpu()}; load average before: {os.getloadavg()}", "",
+             "| model | particles | layout | steps | wall s | loop s | peak RSS per rank (MiB) | DOP (mm) | crater dia. (mm) | residual v (m/s) |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    with tempfile.TemporaryDirectory() as tmp:
+        deck = Path(tmp) / "slab_impact_full.yaml"
+        deck.write_text(text)
+        for name, path, ranks, threads in (("full", deck, 2, 1), ("quarter", None, 1, 2)):
+            s = _run(ranks, threads, Path(tmp) / name, [*QUARTER_1MM, f"time.end={end}"], path)
+            c = s["crater"]
+            peaks = s["ranks"]["peak_rss_bytes"] if ranks > 1 else [s["peak_rss_bytes"]]
+            lines.append(f"| {name} | {s['sizes']['particles']} | {ranks} x {threads} | {s['steps_taken']} | "
+                         f"{s['wall_time']:.0f} | {s['loop_time']:.0f} | {', '.join(f'{p / 2**20:.0f}' for p in peaks)} | "
+                         f"{c['depth_of_penetration'] * 1e3:.2f} | {c['crater_diameter'] * 1e3:.1f} | "
+                         f"{c.get('residual_velocity', float('nan')):.0f} |")
+    lines += ["", f"Load average after: {os.getloadavg()}.", ""]
     return lines
 
 
@@ -178,8 +229,9 @@ def counts(spacings, ranks_list) -> list[str]:
              f"particle-step, hex8_reduced {t_fe * 1e6:.3f} us per element-step. A step on N ranks is "
              "modelled as the slowest rank's (owned + layer-1 particles) x t_sph + (owned + ghost elements) "
              f"x t_fe, plus its messages (latency each, bytes / bandwidth) and {SMALL_COLLECTIVES} small "
-             "collectives and the coupling's gather (log2 N latencies each, the gather's bytes / bandwidth). "
-             "Efficiency = T_1 / (N T_N).", ""]
+             "collectives, the coupling's gather (every overlap point's a and v, 48 B) and the particle "
+             f"contact's gather (every core particle's u, {CONTACT_BYTES} B) (log2 N latencies each, the "
+             "gather's bytes / bandwidth). Efficiency = T_1 / (N T_N).", ""]
     for s in spacings:
         X, ptr, idx, nodes, conn = full_slab(s)
         ring = ((np.abs(X[:, 0]) > 0.055 - 2 * s) | (np.abs(X[:, 1]) > 0.055 - 2 * s) | (X[:, 2] < 0.095 + 2 * s))
@@ -208,8 +260,9 @@ def counts(spacings, ranks_list) -> list[str]:
             mem = (SPH_BYTES * (sc[:, 0] + sc[:, 1] + sc[:, 2]) + FE_BYTES * (fc[:, 0] + fc[:, 1])) / 1e6
             effs = []
             for name, lat, bw in NETWORKS:
-                comm = (msgs * lat + bytes_in / bw + (SMALL_COLLECTIVES + 1) * np.ceil(np.log2(N)) * lat
-                        + 48 * n_overlap / bw)
+                # the forward scatter, the small collectives, the coupling's and the contact's gathers
+                comm = (msgs * lat + bytes_in / bw + (SMALL_COLLECTIVES + 2) * np.ceil(np.log2(N)) * lat
+                        + 48 * n_overlap / bw + CONTACT_BYTES * X.shape[0] / bw)
                 tn = float(np.max(compute + comm))
                 e = t1 / (N * tn)
                 effs.append(e)
@@ -230,6 +283,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--timing", action="store_true")
     ap.add_argument("--counts", action="store_true")
+    ap.add_argument("--full", action="store_true")
     ap.add_argument("--spacings", type=float, nargs="+", default=[1e-3, 5e-4])
     ap.add_argument("--ranks", type=int, nargs="+", default=[2, 4, 8, 16, 32, 64, 128, 256, 512, 1024])
     ap.add_argument("--runs", type=int, default=3)
@@ -237,10 +291,13 @@ def main() -> None:
     ap.add_argument("-o", "--output", type=Path, default=None)
     args = ap.parse_args()
     lines = ["# Runs decomposed over MPI (benchmarks/parallel.py)", ""]
-    if args.counts or not args.timing:
+    every = not (args.timing or args.counts or args.full)
+    if args.counts or every:
         lines += counts(args.spacings, args.ranks)
-    if args.timing or not args.counts:
+    if args.timing or every:
         lines += timing(args.runs, args.end)
+    if args.full or every:
+        lines += full()
     text = "\n".join(lines) + "\n"
     print(text)
     if args.output is not None:

@@ -117,6 +117,8 @@ DENSE_CELLS = 8
 _MAX_KEY = 2**62
 #: the velocity and friction arguments of a frictionless call (not read)
 _NONE = np.zeros((0, 3))
+#: the self index of a side between two parts (no owner is a partner point)
+_NO_INDEX = np.zeros(0, dtype=np.int64)
 
 
 def stable_step(k: float, m_min: float, dt_stable: float) -> float:
@@ -149,16 +151,18 @@ def _cell_range(dense, start, keys, k0, k1):
 
 
 @njit(cache=True, parallel=True)
-def _verlet_scan(x, y, order, dense, start, keys, cells, dims, r2max, self_rows, cap, counts, buf):
+def _verlet_scan(x, y, order, dense, start, keys, cells, dims, r2max, self_index, cap, counts, buf):
     """Candidates of every owner i (rows of ``cells``): the points j with |x_i - y_j|^2 < r2max
-    (j != i if ``self_rows``), found in the 27 cells around i's cell (9 columns of 3 cells with
-    consecutive keys, see :func:`_cell_range`).
+    (j != self_index[i] when ``self_index`` is not empty: the point the owner itself is, in a
+    self-contact), found in the 27 cells around i's cell (9 columns of 3 cells with consecutive
+    keys, see :func:`_cell_range`).
 
     ``y`` holds the points in cell order (y[s] is point order[s]), so a cell is read contiguously.
     counts[i] = their number; the first ``cap`` of them go to buf[i * cap ...] (the caller scans
     again with a larger cap when a row overflows).
     """
     n = cells.shape[0]
+    self_rows = self_index.shape[0] > 0
     nx, ny, nz = dims[0], dims[1], dims[2]
     for i in prange(n):
         cx = cells[i, 0]
@@ -182,7 +186,7 @@ def _verlet_scan(x, y, order, dense, start, keys, cells, dims, r2max, self_rows,
                         d2 = xi2 - y[s, 2]
                         if d0 * d0 + d1 * d1 + d2 * d2 < r2max:
                             j = order[s]
-                            if self_rows and j == i:
+                            if self_rows and j == self_index[i]:
                                 continue
                             if c < cap:
                                 buf[base + c] = j
@@ -491,12 +495,7 @@ class ParticleContact:
         return count, e
 
     def _evaluate(self, zones, f_int: dict, rub: bool) -> tuple[float, int, float, int]:
-        for zi in self._zones:
-            z = zones[zi]
-            y = self._y.get(zi)
-            if y is None or y.shape[0] != z.physics.n_all:
-                y = self._y[zi] = np.empty((z.physics.n_all, 3))
-            z.physics.all_positions(z.u, y)
+        self._positions(zones, rub)
         if self._restore:  # the lists of the checkpoint's last build, then the usual test
             self._build(zones, {zi: self._u_ref[zi] for zi in self._zones})
             self._restore = False
@@ -508,7 +507,7 @@ class ParticleContact:
                 self._rest = {}
             self._generation = generation
         if not self._sides or self._moved(zones) > (0.5 * self.skin * _REBUILD_MARGIN) ** 2:
-            self._build(zones, {zi: zones[zi].u for zi in self._zones})
+            self._build(zones, {zi: self._displacements(zones, zi) for zi in self._zones})
             self.rebuilds += 1
         e = 0.0
         count = 0
@@ -516,22 +515,26 @@ class ParticleContact:
         partners = 0
         dc = float(self.distance)
         for own, other, side in self._sides:
-            zo, zp = zones[own], zones[other]
+            x, image, m_own, f_own, v_own = self._owners(zones, own, f_int[own])
+            y, source, code, m_src, w = self._partners(zones, other)
             if own == other:
-                nl = zo.physics.neighbours
-                active = nl.active
+                active = zones[own].physics.neighbours.active
                 rest = self._rest.get(own)
                 if rest is None or rest.shape[0] != active.shape[0]:
                     rest = self._rest[own] = np.zeros(active.shape[0])
             else:
                 active = np.zeros(0, dtype=np.uint8)
                 rest = np.zeros(0)
-            v, w, ft = self._velocities(zones, own, other) if rub else (_NONE, _NONE, _NONE)
-            contact_forces(self._y[own], self._y[other], zp.physics.source, zp.physics.point_code,
-                           zo.physics.image_index, zo.mass, zp.mass, side.vptr,
-                           side.vidx, side.vbond, active, rest, dc, self.k_const, self.k_per_mu, f_int[own],
-                           side.e, side.c, side.f, v, w, self.friction if rub else 0.0, self.v_reg,
-                           self.cap, ft)  # fmt: skip
+            if rub:
+                ft = self._ft.get(own)
+                if ft is None:
+                    ft = self._ft[own] = np.zeros((m_own.shape[0], 3))
+                    self._ft_prev.setdefault(own, np.zeros((m_own.shape[0], 3)))
+            else:
+                v_own, w, ft = _NONE, _NONE, _NONE
+            contact_forces(x, y, source, code, image, m_own, m_src, side.vptr, side.vidx, side.vbond, active,
+                           rest, dc, self.k_const, self.k_per_mu, f_own, side.e, side.c, side.f, v_own, w,
+                           self.friction if rub else 0.0, self.v_reg, self.cap, ft)  # fmt: skip
             e += float(side.e.sum())
             count += int(np.count_nonzero(side.c))
             if side.c.size:
@@ -540,29 +543,54 @@ class ParticleContact:
         if rub:  # the trapezoid of the friction power over the step that led here
             power = 0.0
             for zi in self._zones:
-                v = zones[zi].v
+                v = self._owners(zones, zi, f_int[zi])[4]
                 power -= 0.5 * float(np.einsum("ij,ij->", self._ft_prev[zi] + self._ft[zi], v))
                 self._ft_prev[zi], self._ft[zi] = self._ft[zi], self._ft_prev[zi]
             self.friction_power = power
+        fpeak, partners = self._peaks(fpeak, partners)
         return e, count, fpeak, partners
 
-    def _velocities(self, zones, own: int, other: int):
-        """(v of the owners, w of the candidates with images reflected, the owners' friction-force
-        buffer) of one side, for the friction."""
-        zo, zp = zones[own], zones[other]
-        if own not in self._ft:
-            self._ft[own] = np.zeros((zo.n, 3))
-            self._ft_prev[own] = np.zeros((zo.n, 3))
-        if not zp.physics.planes:  # no mirror images: the candidates are the particles
-            return zo.v, zp.v, self._ft[own]
-        w = self._w.get(other)
-        if w is None or w.shape[0] != zp.physics.n_all:
-            w = self._w[other] = np.empty((zp.physics.n_all, 3))
-        zp.physics.all_velocities(zp.v, w)
-        return zo.v, w, self._ft[own]
+    # ------------------------------------------------------------------ what the kernels read
+    # A decomposed run (arlequin/parallel/particle_contact.py) overrides these five: its owners
+    # are the particles a rank owns, its partners the whole zones' points.
+    def _positions(self, zones, rub: bool) -> None:
+        """The current positions of every zone's points (particles and images) into ``_y``; with
+        friction (``rub``), their velocities into ``_w`` where the zone has mirror images."""
+        for zi in self._zones:
+            z = zones[zi]
+            y = self._y.get(zi)
+            if y is None or y.shape[0] != z.physics.n_all:
+                y = self._y[zi] = np.empty((z.physics.n_all, 3))
+            z.physics.all_positions(z.u, y)
+            if rub and z.physics.planes:
+                w = self._w.get(zi)
+                if w is None or w.shape[0] != z.physics.n_all:
+                    w = self._w[zi] = np.empty((z.physics.n_all, 3))
+                z.physics.all_velocities(z.v, w)
+
+    def _displacements(self, zones, zi: int) -> np.ndarray:
+        """Zone zi's displacements (n, 3) (m), those the Verlet list is built at and tested against."""
+        return zones[zi].u
+
+    def _owners(self, zones, own: int, f_int: np.ndarray):
+        """(x, image (8, n), masses (n,), resisting force (n, 3), velocities (n, 3)) of the rows of
+        zone ``own``: every particle of the zone."""
+        zo = zones[own]
+        return self._y[own], zo.physics.image_index, zo.mass, f_int, zo.v
+
+    def _partners(self, zones, other: int):
+        """(points (n_y, 3), source, code, masses of the sources, velocities (n_y, 3)) of zone
+        ``other``: its particles and mirror images."""
+        zp = zones[other]
+        w = self._w[other] if zp.physics.planes and other in self._w else zp.v
+        return self._y[other], zp.physics.source, zp.physics.point_code, zp.mass, w
+
+    def _peaks(self, fpeak: float, partners: int) -> tuple[float, int]:
+        """The largest pair force (N) and partner count of the evaluation (of every process)."""
+        return fpeak, partners
 
     def _moved(self, zones) -> float:
-        return max(max_shift2(zones[zi].u, self._u_ref[zi]) for zi in self._zones)
+        return max(max_shift2(self._displacements(zones, zi), self._u_ref[zi]) for zi in self._zones)
 
     # ------------------------------------------------------------------ Verlet list
     def _build(self, zones, u_at: dict) -> None:
@@ -571,20 +599,38 @@ class ParticleContact:
         reach = float(self.distance + self.skin)
         pos = {}
         for zi in self._zones:
-            z = zones[zi]
-            if u_at[zi] is z.u:
+            if u_at[zi] is self._displacements(zones, zi):
                 pos[zi] = self._y[zi]
             else:
-                pos[zi] = np.empty((z.physics.n_all, 3))
-                z.physics.all_positions(u_at[zi], pos[zi])
+                pos[zi] = self._points_at(zones, zi, u_at[zi])
             self._u_ref[zi] = np.array(u_at[zi], dtype=np.float64, copy=True)
         pairs = [(self.a, self.a)] if self.a == self.b else [(self.a, self.b), (self.b, self.a)]
         self._sides = [(own, other, self._side(zones, own, other, pos[own], pos[other], reach))
                        for own, other in pairs]
 
+    def _points_at(self, zones, zi: int, u: np.ndarray) -> np.ndarray:
+        """Zone zi's points (n_all, 3) (m) at the displacements u (a checkpoint's last build)."""
+        z = zones[zi]
+        out = np.empty((z.physics.n_all, 3))
+        z.physics.all_positions(u, out)
+        return out
+
     def _side(self, zones, own: int, other: int, x: np.ndarray, y: np.ndarray, reach: float) -> _Side:
         zo = zones[own]
         n = zo.n
+        if own == other:
+            nl = zo.physics.neighbours
+            bptr, bidx, self_index = nl.ptr, nl.idx, np.arange(n, dtype=np.int64)
+        else:
+            bptr, bidx, self_index = np.zeros(n + 1, dtype=np.int64), np.zeros(0, dtype=np.int32), _NO_INDEX
+        return self._scan(own, x, n, y, bptr, bidx, self_index, reach)
+
+    def _scan(self, own: int, x: np.ndarray, n: int, y: np.ndarray, bptr: np.ndarray, bidx: np.ndarray,
+              self_index: np.ndarray, reach: float) -> _Side:
+        """The Verlet list of the owners x[:n] (m) against the points y (m): each row's candidates
+        within ``reach``, sorted, with their bond in the CSR rows (bptr (n+1,), bidx int32, sorted
+        rows; empty between two parts) and the owner's own point ``self_index[i]`` left out
+        (empty: none)."""
         side = _Side(n)
         lo = np.zeros(3)
         dims = np.ones(3, dtype=np.int64)
@@ -604,11 +650,6 @@ class ParticleContact:
         # owners outside the partners' box get cells out of range: their loops are empty
         cx = np.empty((n, 3), dtype=np.int64)
         _owner_cells(x, reach, lo, float(2 * int(dims.max()) + 4), cx)
-        if own == other:
-            nl = zo.physics.neighbours
-            bptr, bidx = nl.ptr, nl.idx
-        else:
-            bptr, bidx = np.zeros(n + 1, dtype=np.int64), np.zeros(0, dtype=np.int32)
         r2 = reach * reach
         counts = np.zeros(n, dtype=np.int64)
         ys = np.ascontiguousarray(y[order])
@@ -617,7 +658,7 @@ class ParticleContact:
             buf = self._buf.get(own)
             if buf is None or buf.shape[0] < n * cap:
                 buf = self._buf[own] = np.empty(n * cap, dtype=np.int64)
-            _verlet_scan(x, ys, order, dense, start, keys, cx, dims, r2, own == other, cap, counts, buf)
+            _verlet_scan(x, ys, order, dense, start, keys, cx, dims, r2, self_index, cap, counts, buf)
             most = int(counts.max()) if n else 0
             if most <= cap:
                 break

@@ -42,9 +42,10 @@ class GatheredCoupling:
         self._send_fe = (fe_local[fe[own_fe]], np.nonzero(own_fe)[0])
         self._send_sph = (sph_local[sph[own_sph]], np.nonzero(own_sph)[0])
         # every local overlap point (owned or ghost) gets its corrected acceleration back
-        hf, hs = fe_local[fe] >= 0, sph_local[sph] >= 0
+        hf = fe_local[fe] >= 0
         self._back_fe = (fe_local[fe[hf]], np.nonzero(hf)[0])
-        self._back_sph = (sph_local[sph[hs]], np.nonzero(hs)[0])
+        self._sph = sph
+        self.recut_sph(sph_local)
         # every rank's owned overlap rows, in rank order: where each lands in the compact arrays
         counts = comm.allgather((self._send_fe[1].shape[0], self._send_sph[1].shape[0]))
         self._counts = [a + b for a, b in counts]
@@ -61,6 +62,12 @@ class GatheredCoupling:
         self.operator, self.length = op.operator, op.length
         self.gauss_order, self.n_multipliers = op.gauss_order, op.n_multipliers
         self.element_size, self.particle_spacing = op.element_size, op.particle_spacing
+
+    def recut_sph(self, sph_local: np.ndarray) -> None:
+        """The SPH zone's local rows after a new cut (``sph_local``: whole -> local or -1; the
+        owned rows, which the gather sends, do not move)."""
+        hs = sph_local[self._sph] >= 0
+        self._back_sph = (sph_local[self._sph[hs]], np.nonzero(hs)[0])
 
     @property
     def L_fe(self):

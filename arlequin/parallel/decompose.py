@@ -15,6 +15,9 @@ steps are. What is cut, per zone kind (the zones' own ``restricted`` methods sli
   lends its u. One forward scatter of u and v per step is the only exchange of a zone.
 * a coupling is gathered (:class:`arlequin.parallel.coupling.GatheredCoupling`): its overlap
   points' a and v reach every rank, which solves the same small system as the serial run.
+* a contact between particles holds every particle's current position on every rank
+  (:class:`arlequin.parallel.particle_contact.GatheredParticleContact`): the rows are the owned
+  particles', the candidates the whole zone's points.
 
 What is not decomposed yet is refused by :func:`refusals` before the first step, never run wrong.
 """
@@ -28,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from arlequin.contact.particles import ParticleContact
 from arlequin.contact.penalty import RigidContact
 from arlequin.contact.rigid import RigidBody
 from arlequin.fe.zone import FEZone
@@ -36,7 +40,9 @@ from arlequin.parallel.contact import GatheredRigidContact
 from arlequin.parallel.coupling import GatheredCoupling
 from arlequin.parallel.guard import GatheredGuard
 from arlequin.parallel.halo import Halo
+from arlequin.parallel.particle_contact import GatheredParticleContact, _WholeZone
 from arlequin.parallel.partition import rcb
+from arlequin.parallel.reference import ReferenceRecut, recut_loads, recut_prescribed
 from arlequin.sph.neighbours import row_pairs
 from arlequin.sph.zone import SPHZone
 from arlequin.stepping.checkpoint import (
@@ -46,6 +52,7 @@ from arlequin.stepping.checkpoint import (
     read_checkpoint,
     write_checkpoint,
 )
+from arlequin.stepping.subcycling import SubcycledFE
 
 #: the folder of a decomposed run's per-rank files, inside its output folder
 RANKS_FOLDER = "ranks"
@@ -61,21 +68,13 @@ class NotDecomposable(ValueError):
 def refusals(deck) -> list[str]:
     """What a deck asks for that a run on more than one rank does not do yet (deck keys)."""
     out = []
-    if deck.time.subcycling:
-        out.append("time.subcycling")
     kinds = {name: getattr(part, "kind", None) for name, part in deck.parts.items()}
     for i, c in enumerate(deck.contacts):
-        if "rigid" not in (kinds.get(p) for p in c.parts):
-            out.append(f"contacts[{i}] (contact between particles: its ghosts follow the current positions)")
-        elif c.friction > 0.0:
+        if "rigid" in (kinds.get(p) for p in c.parts) and c.friction > 0.0:
             out.append(f"contacts[{i}].friction")
-    for name, part in deck.parts.items():
-        kind = kinds[name]
-        if kind not in ("fe", "sph", "rigid"):
-            out.append(f"parts.{name} (kind {kind})")
-        for key in ("reference_update",):
-            if getattr(part, key, None):
-                out.append(f"parts.{name}.{key}")
+    for name in deck.parts:
+        if kinds[name] not in ("fe", "sph", "rigid"):
+            out.append(f"parts.{name} (kind {kinds[name]})")
     return out
 
 
@@ -84,15 +83,13 @@ def model_refusals(model) -> list[str]:
     out = []
     for z in model.zones:
         p = z.physics
-        if not isinstance(p, (FEZone, SPHZone, RigidBody)):
+        if not isinstance(p, (FEZone, SubcycledFE, SPHZone, RigidBody)):
             out.append(f"parts.{z.name} ({type(p).__name__} zones)")
-        elif isinstance(p, SPHZone) and p.reference_update is not None:
-            out.append(f"parts.{z.name}.reference_update")
     for c in model.contacts:
-        if not isinstance(c, RigidContact) or c.friction > 0.0:
-            out.append(f"contacts ({c.name}: only frictionless rigid contacts are decomposed)")
-    if model.substeps > 1:
-        out.append("time.subcycling")
+        if isinstance(c, RigidContact) and c.friction > 0.0:
+            out.append(f"contacts ({c.name}: the rigid contact's friction is not decomposed yet)")
+        elif not isinstance(c, (RigidContact, ParticleContact)):
+            out.append(f"contacts ({c.name}: {type(c).__name__} is not decomposed)")
     return out
 
 
@@ -104,8 +101,13 @@ class Decomposition:
     each sample; the recorder calls :meth:`probe_zones`.
     """
 
-    def __init__(self, comm, halos: list[Halo | None], probe_rows: list, partition_hash: str = ""):
+    def __init__(self, comm, halos: list[Halo | None], probe_rows: list, partition_hash: str = "",
+                 recuts: dict | None = None, whole_rows: tuple = ((), ())):
         self.comm = comm
+        #: zone index -> its :class:`ReferenceRecut` (the SPH zones with the reference update)
+        self.recuts = recuts or {}
+        #: the whole model's nodal loads and prescribed motions (a new cut moves their rows)
+        self._whole_loads, self._whole_prescribed = whole_rows
         #: sha256 of every zone's partition: a checkpoint resumes only on the partition it was cut by
         self.partition_hash = partition_hash
         self.halos = halos
@@ -188,6 +190,35 @@ class Decomposition:
 
     def max_value(self, x: float) -> float:
         return float(self.comm.allreduce_max(np.array([x]))[0])
+
+    # ------------------------------------------------------------------ reference updates
+    def update_references(self, model, dt: float) -> list[int]:
+        """Zones whose reference update is due on some rank: updated and cut anew (their indices)."""
+        done = []
+        for zi, recut in self.recuts.items():
+            if recut.due(model.zones[zi]):
+                recut.update(model, self, dt)
+                done.append(zi)
+        return done
+
+    def recut_rows(self, model, zi: int, local: np.ndarray) -> None:
+        """The loads and prescribed motions of zone zi on its new cut (``local``: whole -> local)."""
+        recut_loads(model.loads, self._whole_loads, zi, local)
+        recut_prescribed(model.prescribed, self._whole_prescribed, zi, local)
+
+    def cut_arrays(self, model) -> dict:
+        """For a checkpoint: each updated zone's whole reference (a restart cuts the same pieces)."""
+        out = {}
+        for zi, recut in self.recuts.items():
+            out.update({f"{zi}.{k}": a for k, a in recut.state_arrays(model.zones[zi]).items()})
+        return out
+
+    def load_cut(self, model, arrays: dict) -> None:
+        """Cut the pieces of a checkpoint (:meth:`cut_arrays`), before their arrays are loaded."""
+        for zi, recut in self.recuts.items():
+            mine = {k.split(".", 1)[1]: a for k, a in arrays.items() if k.split(".", 1)[0] == str(zi)}
+            if mine:
+                recut.load_state_arrays(model, self, mine)
 
     def agree_stop(self, control) -> None:
         """A stop asked of one rank (a signal) stops every rank at the same step: the control
@@ -330,7 +361,7 @@ def local_points(z: ZoneState, part: np.ndarray, rank: int):
     """(keep, n_full, n_owned, elements, n_owned_elements) of zone z on ``rank``: local points,
     owned first then ghosts, each in global order; for FE the local elements too."""
     owned = np.nonzero(part == rank)[0]
-    p = z.physics
+    p = _fe_of(z.physics)
     if isinstance(p, FEZone):
         conn = p.conn.astype(np.int64)
         touch = np.nonzero(np.any(part[conn] == rank, axis=1))[0]
@@ -349,6 +380,11 @@ def local_points(z: ZoneState, part: np.ndarray, rank: int):
     layer2 = layer2[~near[layer2]]
     keep = np.concatenate([owned, layer1, layer2])
     return keep, owned.shape[0] + layer1.shape[0], owned.shape[0], None, None
+
+
+def _fe_of(physics):
+    """The FEZone of a zone's physics (a subcycled zone's whole zone), else the physics itself."""
+    return physics.fe if isinstance(physics, SubcycledFE) else physics
 
 
 def _row_neighbours(nl, rows: np.ndarray) -> np.ndarray:
@@ -392,12 +428,12 @@ def decompose(model: Model, comm) -> Model:
             maps.append((_local_index(z.n, keep), part))
             continue
         keep, n_full, n_owned, elements, n_own_el = local_points(z, part, rank)
-        if isinstance(z.physics, FEZone):
+        if isinstance(_fe_of(z.physics), FEZone):
             physics = z.physics.restricted(keep, elements, n_own_el)
             element_gid[len(zones)] = elements
         else:
             physics = z.physics.restricted(keep, n_full, n_owned)
-        _check_cut(z.physics, physics, z.n)
+        _check_cut(_fe_of(z.physics), _fe_of(physics), z.n)
         zones.append(_restricted_state(z, keep, n_owned, physics))
         halos.append(Halo(comm, keep, n_owned, part[keep]))
         if isinstance(physics, SPHZone) and physics.fracture is not None:
@@ -415,14 +451,27 @@ def decompose(model: Model, comm) -> Model:
         keep = local >= 0
         loads.append(NodalLoad(ld.zone, local[keep], ld.share[keep], ld.force, ld.history))
     probes, probe_rows = _gathered_probes(model, maps, rank)
-    contacts = [GatheredRigidContact(c, comm) for c in model.contacts]
-    guards = [GatheredGuard(g, zones[g.zone].physics, element_gid[g.zone], comm) for g in model.guards]
+    contacts = [_cut_contact(c, model, zones, comm) for c in model.contacts]
+    guards = [GatheredGuard(g, _fe_of(zones[g.zone].physics), element_gid[g.zone], comm) for g in model.guards]
     out = dataclasses.replace(model, zones=zones, couplings=couplings, prescribed=prescribed, loads=loads,
                               probes=probes, contacts=contacts, guards=guards)
-    out.decomposition = Decomposition(comm, halos, probe_rows, digest.hexdigest())
+    recuts = {zi: ReferenceRecut(zi, model.zones[zi], maps[zi][1], comm, local_points)
+              for zi, z in enumerate(zones)
+              if isinstance(z.physics, SPHZone) and z.physics.reference_update is not None}  # fmt: skip
+    out.decomposition = Decomposition(comm, halos, probe_rows, digest.hexdigest(), recuts,
+                                      (list(model.loads), list(model.prescribed)))
     if out.step_policy is not None:
         out.step_policy = ReducedPolicy(out.step_policy, out.decomposition)
     return out
+
+
+def _cut_contact(c, model: Model, zones: list, comm):
+    """A contact of the whole model for this rank (arlequin/parallel/contact.py, particle_contact.py)."""
+    if isinstance(c, ParticleContact):
+        whole = {zi: _WholeZone(model.zones[zi].physics, model.zones[zi].mass, zones[zi].gid[: zones[zi].n_owned], comm)
+                 for zi in sorted({c.a, c.b})}  # fmt: skip
+        return GatheredParticleContact.cut(c, whole, comm)
+    return GatheredRigidContact(c, comm)
 
 
 def _gathered_probes(model, maps, rank):

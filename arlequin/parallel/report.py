@@ -9,12 +9,14 @@ material point), so the count cannot drift from the build: a rank holds the same
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
+from arlequin.contact.rigid import RigidBody
 from arlequin.fe.zone import FEZone
-from arlequin.parallel.decompose import local_points, partition_zone
+from arlequin.parallel.decompose import _fe_of, local_points, partition_zone
 
 #: bytes one ghost costs a forward scatter: u and v, 6 float64
 SCATTER_BYTES = 48
@@ -75,6 +77,10 @@ def partition_counts(model, n_ranks: int) -> list[RankCount]:
     """The counts of every zone on every rank of an ``n_ranks`` partition of ``model``."""
     out = []
     for z in model.zones:
+        if isinstance(z.physics, RigidBody):  # held whole by every rank, counted by rank 0
+            out += [RankCount(z.name, r, z.n if r == 0 else 0, 0, 0, 0, 0) for r in range(n_ranks)]
+            continue
+        z = dataclasses.replace(z, physics=_fe_of(z.physics))  # a subcycled zone: its whole FE zone
         rates = zone_byte_rates(z)
         part = partition_zone(z, n_ranks)
         p = z.physics

@@ -285,6 +285,10 @@ class SPHZone:
         self.volume_ref = volume
         #: (1,) int64 reference updates made so far (checkpointed; :attr:`reference_generation`)
         self.generation = np.zeros(1, dtype=np.int64)
+        #: a decomposed run's piece: a due update is left to the decomposition (it cuts the zone
+        #: again from the whole zone's new reference), which reads :attr:`update_due`
+        self.defer_update = False
+        self.update_due = False
         #: the reference-update rule (every, strain) (:meth:`enable_reference_update`), None:
         #: the first configuration stays the reference
         self.reference_update = None
@@ -453,10 +457,11 @@ class SPHZone:
         planes the mirror images the kept rows reach follow the particles (points m .. m_all-1,
         in the whole zone's order; their sources are kept particles). Every set-up array is the
         whole zone's, sliced: nothing is recomputed. The owned particles' energies are the
-        zone's (:attr:`n_owned`). Fracture and the reference update are not cut (the caller
-        refuses them first).
+        zone's (:attr:`n_owned`). With the reference update, its arrays are cut the same way and
+        the zone leaves the update to the decomposition (:attr:`defer_update`): the new
+        reference's bonds reach past the kept particles, so the cut is made again from the whole
+        zone's new reference (:mod:`arlequin.parallel.reference`).
         """
-        assert self.reference_update is None
         keep = np.ascontiguousarray(keep, dtype=np.int64)
         n, m = self.n_particles, keep.shape[0]
         nl = self.neighbours
@@ -496,6 +501,8 @@ class SPHZone:
         z = copy.copy(self)
         z.neighbours = sub
         z.n_owned = int(n_owned)
+        #: (m_all,) int64: the whole zone's point (particle or image) of each local point
+        z.point_gid = points
         for name in ("X", "volume", "weight", "mass", "alpha_volume", "L", "gsum", "F", "P", "Q",
                      "psi", "e_hg", "state", "f_viscous"):
             setattr(z, name, np.ascontiguousarray(getattr(self, name)[keep]))
@@ -506,13 +513,23 @@ class SPHZone:
             setattr(z, name, np.ascontiguousarray(getattr(self, name)[pairs]))
         z.source = source
         if self.planes:
-            z._X_kernel = z.X_all = sub.X_all
+            z._X_kernel = sub.X_all  # the reference's images; X_all: their positions at u = 0
+            z.X_all = np.ascontiguousarray(self.X_all[points]) if self.u_ref is not None else sub.X_all
             z.image_index = sub.ghost
             z._u_all = np.zeros((points.shape[0], 3))
             z._v_all = np.zeros((points.shape[0], 3))
         else:
-            z._X_kernel = z.X_all = z.X
+            z._X_kernel = np.ascontiguousarray(self._X_kernel[keep]) if self.u_ref is not None else z.X
+            z.X_all = z.X
             z.image_index = z.source[None, :]
+        if self.reference_update is not None:  # its arrays, cut; its counters, this piece's own
+            z.u_ref = np.ascontiguousarray(self.u_ref[keep])
+            z._u_kernel = np.zeros((m, 3))
+            z.volume_ref = np.ascontiguousarray(self.volume_ref[keep])
+            z.remap_energy = self.remap_energy.copy()
+            z.steps_since_update = self.steps_since_update.copy()
+            z.generation = self.generation.copy()
+            z.defer_update = True
         if self.fracture is not None:  # its buffers and history, cut the same way
             z.fracture_energy = self.fracture_energy.copy()
             z._broken = np.zeros(pairs.shape[0], dtype=np.uint8)
@@ -770,7 +787,7 @@ class SPHZone:
         volumes) (zone interface)."""
         if self.reference_update is not None:
             copy_into(self, arrays, tuple(self._reference_arrays()), "SPH zone (reference update)")
-            if self.reference_generation > 0:
+            if self.reference_generation > 0 and not self.defer_update:  # (a piece: cut anew before)
                 self._build_reference()
         copy_into(self, arrays, self.STATE, "SPH zone")
         copy_into(self.neighbours, arrays, ("active",), "SPH zone neighbours")
@@ -1006,11 +1023,27 @@ class SPHZone:
             due = forces.max_green_strain_squared(self.F) > strain * strain
         if not due:
             return
+        if self.defer_update:  # a decomposed run's piece: the ranks agree, then update (above)
+            self.update_due = True
+            return
+        self.remap(u, v, dt, f_int)
+
+    def remap(self, u: np.ndarray, v: np.ndarray, dt: float, f_int: np.ndarray, update=None) -> None:
+        """The reference update at u (m) with its energy (:meth:`_reference_step`): ``update(u)``
+        makes x = X + u the reference and returns the (u, v, f_int) the zone then holds (default
+        :meth:`update_reference`, the same arrays; a decomposed run's cut again, new arrays whose
+        owned rows are these); the forces are recomputed at the same u into that f_int. The
+        energy is summed over the owned particles (:attr:`n_owned`): a piece's share."""
         self.steps_since_update[0] = 0
+        self.update_due = False
+        k = self.n_owned
         e0 = self.strain_energy() + self.hourglass_energy()
         w0 = self.damage_dissipation()
-        f0 = f_int - self.f_viscous
-        self.update_reference(u)
+        f0 = (f_int - self.f_viscous)[:k]
+        if update is None:
+            self.update_reference(u)
+        else:
+            u, v, f_int = update(u)
         self._refracture = True
         try:
             self.internal_forces(u, v, 0.0, f_int)
@@ -1018,8 +1051,8 @@ class SPHZone:
             self._refracture = False
         e1 = self.strain_energy() + self.hourglass_energy()
         w1 = self.damage_dissipation()
-        f0 -= f_int - self.f_viscous  # f_old - f_new
-        self.remap_energy[0] += (e0 - e1) - (w1 - w0) - 0.5 * dt * float(np.einsum("ij,ij->", v, f0))
+        f0 -= (f_int - self.f_viscous)[:k]  # f_old - f_new
+        self.remap_energy[0] += (e0 - e1) - (w1 - w0) - 0.5 * dt * float(np.einsum("ij,ij->", v[:k], f0))
 
     def update_reference(self, u: np.ndarray) -> None:
         """Make x = X + u the reference of the kernels (Ganzenmueller's total-Lagrangian SPH with
@@ -1034,14 +1067,19 @@ class SPHZone:
         displacements u (from X: the coupling, the probes and the outputs read them) stay. The
         next :meth:`internal_forces` call must be at this u with dt = 0.
         """
+        self.volume_ref = self.carry_over()
+        np.copyto(self.u_ref, u)
+        self.generation[0] += 1
+        self._build_reference()
+
+    def carry_over(self) -> np.ndarray:
+        """The first half of :meth:`update_reference`: the material carries its history over with
+        the last F (in place); returns the new reference volumes J V (n,) (m^3)."""
         J = np.linalg.det(self.F)
         ratio = np.where(J > 0.0, np.clip(J, VOLUME_RATIO_MIN, VOLUME_RATIO_MAX), 1.0)
         # the scratch of the material (n, 3, 3): the P of the last pass, refilled by the next one
         self.material.reference_update(self.F, ratio, self.state, self.P)
-        self.volume_ref = self.volume_ref * ratio
-        np.copyto(self.u_ref, u)
-        self.generation[0] += 1
-        self._build_reference()
+        return self.volume_ref * ratio
 
     def _build_reference(self) -> None:
         """Neighbours, images and pair arrays of the reference x_ref = X + u_ref with the volumes

@@ -57,6 +57,8 @@ def snapshot(step: int, stepper, observer) -> dict[str, np.ndarray]:
     """Every array of the run's state at the top of ``step`` (see the module docstring)."""
     model = stepper.model
     out: dict[str, np.ndarray] = {"step": np.array(step, dtype=np.int64)}
+    if model.decomposition is not None:  # what a restart needs to cut the same pieces
+        out.update({f"cut/{k}": a for k, a in model.decomposition.cut_arrays(model).items()})
     for z in model.zones:
         out.update({f"zone/{z.name}/{k}": a for k, a in z.state_arrays().items()})
     for c in model.couplings:
@@ -80,6 +82,8 @@ def restore(arrays: dict[str, np.ndarray], stepper, observer) -> int:
     its step. CheckpointError when the arrays do not fit the model."""
     model = stepper.model
     try:
+        if model.decomposition is not None:  # the pieces of the checkpoint, before their arrays
+            model.decomposition.load_cut(model, _part(arrays, "cut/"))
         for z in model.zones:
             z.load_state_arrays(_part(arrays, f"zone/{z.name}/"))
         for c in model.couplings:

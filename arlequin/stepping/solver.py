@@ -182,6 +182,9 @@ class Stepper:
         for z in model.zones:  # 2. internal forces F_int from u (FE, SPH, rigid)
             z.physics.internal_forces(z.u, z.v, dt_rate, z.f_int)
             timer.lap(f"forces:{z.name}")
+        if self.parts is not None:  # a reference update the ranks agree on: the zone cut anew
+            for zi in self.parts.update_references(model, dt_rate):
+                self._fit(zi)
         for z in model.zones:
             broken = z.physics.health()
             if self.parts is not None and z.physics.point_name == "node":  # an FE zone's report:
@@ -205,6 +208,17 @@ class Stepper:
         if model.couplings:
             timer.lap("coupling")
         self._reactions()
+
+    def _fit(self, zi: int) -> None:
+        """Zone zi's buffers to its new size after a new cut (its owned rows, first, kept)."""
+        z = self.model.zones[zi]
+        k = z.n_owned
+        for buffers in (self._ext_old, self._ext_new, self._visc_old):
+            old = buffers[zi]
+            if old is not None:
+                buffers[zi] = np.zeros_like(z.f_int)
+                buffers[zi][:k] = old[:k]
+        self._parallel[zi] = z.n >= PARALLEL_MIN_POINTS
 
     def _external_forces(self, t: float) -> None:
         """F_ext at t: nodal loads times their history, gravity on the weighted masses, then
@@ -331,9 +345,10 @@ class Stepper:
         self.residual = float(arrays["residual"])
         self.clock.load_state_arrays(arrays)
         self.model.n_steps = self.clock.last
-        for zi in range(len(self.model.zones)):
-            self._ext_old[zi][:] = arrays[f"ext_old.{zi}"]
-            self._ext_new[zi][:] = arrays[f"ext_new.{zi}"]
+        for zi in range(len(self.model.zones)):  # (a piece cut anew at the restore: its sizes)
+            self._ext_old[zi] = np.array(arrays[f"ext_old.{zi}"], dtype=np.float64)
+            self._ext_new[zi] = np.array(arrays[f"ext_new.{zi}"], dtype=np.float64)
+            self._parallel[zi] = self.model.zones[zi].n >= PARALLEL_MIN_POINTS
             visc = arrays.get(f"visc_old.{zi}")
             self._visc_old[zi] = None if visc is None else np.array(visc, dtype=np.float64)
         if self.parts is not None:

@@ -39,6 +39,7 @@ the time loop steps it like any other zone.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -106,6 +107,7 @@ class Subcycle:
     physics: FEZone
     sub_nodes: np.ndarray
     n_elements: int
+    n_nodes_whole: int
     _u_sub: np.ndarray
     _f_sub: np.ndarray
 
@@ -139,8 +141,41 @@ class Subcycle:
         )  # fmt: skip
         return cls(
             m=int(m), small=small, large=large, small_elements=small_elements, physics=sub,
-            sub_nodes=sub_nodes, n_elements=int(conn.shape[0]),
+            sub_nodes=sub_nodes, n_elements=int(conn.shape[0]), n_nodes_whole=int(nn),
             _u_sub=np.zeros((sub_nodes.size, 3)), _f_sub=np.zeros((sub_nodes.size, 3)),
+        )  # fmt: skip
+
+    def restricted(self, nodes: np.ndarray, elements: np.ndarray, n_owned: int) -> Subcycle:
+        """This partition on a decomposed run's piece of the zone (:meth:`FEZone.restricted`'s
+        ``nodes``, ``elements``, ``n_owned``): the S and L nodes among ``nodes`` (local ids), the
+        E_small elements among ``elements`` in their order, and the E_small zone cut to them by
+        :meth:`FEZone.restricted`, its nodes S first. Every element of E_small that touches an
+        owned node is kept (the piece keeps every element touching an owned node), so an owned
+        node sums its f_small over the serial elements in the serial order, bit for bit."""
+        nodes = np.asarray(nodes, dtype=np.int64)
+        elements = np.asarray(elements, dtype=np.int64)
+        n_whole = self.n_nodes_whole
+        in_s = np.zeros(n_whole, dtype=bool)
+        in_s[self.small] = True
+        sub_of_element = np.full(self.n_elements, -1, dtype=np.int64)  # whole element -> E_small row
+        sub_of_element[self.small_elements] = np.arange(self.small_elements.size)
+        is_small = sub_of_element[elements] >= 0
+        small_local = np.flatnonzero(is_small)  # local element ids of E_small, in the piece's order
+        sub_elements = sub_of_element[elements[small_local]]
+        n_own_sub = int(np.count_nonzero(small_local < n_owned))
+        local = np.full(n_whole, -1, dtype=np.int64)
+        local[nodes] = np.arange(nodes.size)
+        sub_local = np.full(n_whole, -1, dtype=np.int64)  # whole node -> row of the E_small zone
+        sub_local[self.sub_nodes] = np.arange(self.sub_nodes.size)
+        used = np.unique(self.sub_nodes[self.physics.conn[sub_elements].ravel()])  # whole node ids
+        used = used[np.argsort(local[used], kind="stable")]  # in the piece's node order
+        ordered = np.concatenate([used[in_s[used]], used[~in_s[used]]])
+        return dataclasses.replace(
+            self, small=np.flatnonzero(in_s[nodes]).astype(np.int64),
+            large=np.flatnonzero(~in_s[nodes]).astype(np.int64), small_elements=small_local,
+            physics=self.physics.restricted(sub_local[ordered], sub_elements, n_own_sub),
+            sub_nodes=local[ordered], n_elements=int(elements.size), n_nodes_whole=int(nodes.size),
+            _u_sub=np.zeros((ordered.size, 3)), _f_sub=np.zeros((ordered.size, 3)),
         )  # fmt: skip
 
     def internal_forces(self, u: np.ndarray, dt: float, f_int: np.ndarray) -> None:
@@ -202,6 +237,16 @@ class SubcycledFE:
         self.m = int(subcycle.m)
         self.phase = 0
 
+    def restricted(self, nodes: np.ndarray, elements: np.ndarray, n_owned: int) -> SubcycledFE:
+        """This zone cut for a decomposed run (:meth:`FEZone.restricted`, :meth:`Subcycle.restricted`)."""
+        out = SubcycledFE(self.fe.restricted(nodes, elements, n_owned), self.subcycle.restricted(nodes, elements, n_owned))
+        out.phase = self.phase
+        return out
+
+    @property
+    def n_owned(self) -> int | None:
+        return self.fe.n_owned
+
     @property
     def coarse(self) -> bool:
         """Whether the last internal_forces call was a coarse evaluation."""
@@ -231,6 +276,8 @@ class SubcycledFE:
         time, E_small otherwise), named by its index in the whole zone; else None."""
         if self.coarse:
             return self.fe.health()
+        if self.subcycle.small_elements.size == 0:  # a piece of a decomposed run without E_small
+            return None
         det, e = self.subcycle.physics.min_det_F()
         return inverted_message(int(self.subcycle.small_elements[e]), det) if det <= 0.0 else None
 

@@ -18,10 +18,10 @@ pytestmark = pytest.mark.skipif(MPIEXEC is None, reason='needs mpi4py and mpiexe
 
 
 def test_a_feature_not_decomposed_yet_is_refused_with_exit_2_and_one_message(tmp_path):
-    proc = _run(tmp_path, "slab_impact", 2)
+    proc = _run(tmp_path, "slab_impact", 2, "contacts.0.friction=0.2")
     assert proc.returncode == 2, proc.stderr
     assert proc.stderr.count("does not do yet") == 1, proc.stderr
-    assert "contacts" in proc.stderr
+    assert "contacts[0].friction" in proc.stderr
 
 
 def test_a_bad_deck_gives_exit_2_and_one_message_on_two_ranks(tmp_path):
@@ -90,6 +90,57 @@ def test_sigterm_stops_every_rank_at_one_step_and_a_restart_on_as_many_ranks_goe
     assert again.returncode == 0, err
     for name in ("probes.csv", "energy.csv", "extrema.csv"):
         assert (out / name).read_bytes() == (whole / name).read_bytes(), name
+
+
+#: a run that sends itself SIGTERM on rank 0 at a step (the other ranks learn of it when the
+#: ranks agree on the stop at the top of the next step)
+SELF_STOP = (
+    "import os, signal, sys\n"
+    "from arlequin.parallel.comm import world\n"
+    "from arlequin.stepping import solver\n"
+    "if world().rank == 0:\n"
+    "    advance = solver.Stepper.advance\n"
+    "    def stopping(self, step):\n"
+    "        if step == {step}:\n"
+    "            os.kill(os.getpid(), signal.SIGTERM)\n"
+    "        return advance(self, step)\n"
+    "    solver.Stepper.advance = stopping\n"
+    "from arlequin.cli import main\n"
+    "sys.argv[0] = 'arlequin'\n"
+    "main()\n")
+
+
+@pytest.mark.parametrize("scene", ["fragments", "subcycled", "updated"])
+def test_a_stopped_run_of_fragments_subcycles_or_updates_on_two_ranks_restarts_bitwise(tmp_path, scene):
+    """The features decomposed last keep their state across a checkpoint on ranks: the particle
+    contact's lists and broken-bond distances (rebuilt from the last build's displacements) and
+    the friction forces; the subcycle's phase; the reference update's pieces (the whole
+    reference gathered into the checkpoint, built again and cut the same way at the restart).
+    Stopped by SIGTERM at step 70 (of 133), 21 (of 36) or 20 (of 39, after six updates), then
+    restarted on 2 ranks: the straight 2-rank run's tables, byte for byte."""
+    from tests.parallel.test_mpi_runs import SUBCYCLED, fragments_deck
+    from tests.regression.test_restart import IMPACT_UPDATED
+
+    if scene in ("fragments", "updated"):
+        deck = tmp_path / f"{scene}.yaml"
+        deck.write_text(fragments_deck(True) if scene == "fragments" else IMPACT_UPDATED)
+        stem = str(deck)
+        sets, step = (("output.checkpoint.every=5us",), 70) if scene == "fragments" else (("output.fields=null",), 20)
+    else:
+        stem, sets, step = "bar_mixed", (*SUBCYCLED, "output.checkpoint.every=0.6e-6"), 21
+    script = tmp_path / "stop.py"
+    script.write_text(SELF_STOP.format(step=step))
+    whole, out = tmp_path / "whole", tmp_path / "stopped"
+    assert _run(whole, stem, 2, *sets).returncode == 0
+    stopped = _run(out, stem, 2, *sets, script=script)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["stopped"] == "SIGTERM" and 0 < summary["steps_taken"] < summary["steps"], stopped.stderr
+    again = _run(out, stem, 2, *sets, restart=True)
+    assert again.returncode == 0, again.stderr
+    for name in ("probes.csv", "energy.csv", "extrema.csv"):
+        assert (out / name).read_bytes() == (whole / name).read_bytes(), name
+    if scene == "updated":
+        assert (out / "crater.csv").read_bytes() == (whole / "crater.csv").read_bytes()
 
 
 def test_an_instability_on_two_ranks_is_diagnosed_as_in_serial_and_exits_3(tmp_path):

@@ -39,12 +39,12 @@ def _env():
     return env
 
 
-def _run(out, stem, ranks, *extra, script=None, fields=False):
+def _run(out, stem, ranks, *extra, script=None, fields=False, restart=False):
     args = [*SHORTENED.get(stem, []), *([] if fields else ["output.fields=null"]), *extra]
     sets = [x for a in args for x in ("--set", a)]
     deck = stem if str(stem).endswith(".yaml") else ROOT / "decks" / f"{stem}.yaml"
     cmd = [sys.executable, *(["-m", "arlequin"] if script is None else [str(script)]), "run",
-           str(deck), "-q", "-o", str(out), *sets]
+           str(deck), "-q", "-o", str(out), *sets, *(["--restart"] if restart else [])]
     if ranks > 1:
         cmd = [MPIEXEC, "-n", str(ranks), *cmd]
     return subprocess.run(cmd, env=_env(), capture_output=True, text=True, timeout=TIMEOUT, cwd=ROOT)
@@ -70,11 +70,23 @@ def serial(tmp_path_factory):
     return get
 
 
+#: bar_mixed made small, with subcycling: 2.5 mm elements, 0.5 mm particles, m = 4, 36 steps
+SUBCYCLED = ("time.end=4e-6", "time.subcycling=true", "parts.bar_fe.mesh.box.cells=[10,2,2]",
+             'parts.bar_sph.region.box.min=["22.5 mm",0,0]', 'couplings.0.overlap.box.min=["22.5 mm",0,0]',
+             "parts.bar_sph.spacing=0.5 mm")
+
 #: the decks run on 2 and 3 ranks: bar_mixed shortened as in tests/regression (with fields), on 3
 #: ranks at a coarser SPH spacing, beam_mixed to 4 us: what they prove does not need more steps
 #: or particles, and each run starts N processes that build the model (CI's time)
 CASES = [("bar_mixed", 2, True, ()), ("bar_mixed", 3, False, ("parts.bar_sph.spacing=0.5mm",)),
-         ("beam_mixed", 2, False, ("time.end=4e-6",))]
+         ("beam_mixed", 2, False, ("time.end=4e-6",)),
+         # the Table 3 impact as tests/regression shortens it: Mazars, bond breaking, the core's
+         # self-contact, mirror planes, the rigid contact on particles and on FE nodes, the coupling
+         ("slab_impact", 2, False, ()),
+         # the HJC impact, 8 us: three reference updates (each cuts the pieces anew), self-contact
+         ("slab_impact_hjc", 2, False, ("time.end=8e-6",)),
+         # bar_mixed subcycled (m = 4 fine steps per coarse one), as tests/regression/test_restart.py
+         ("bar_mixed", 3, False, SUBCYCLED)]
 
 
 @pytest.mark.parametrize("stem,ranks,fields,extra", CASES)
@@ -82,7 +94,9 @@ def test_decomposed_run_gives_the_serial_probes_and_extrema_bitwise(tmp_path, se
     ref = serial(stem, fields, extra)
     proc = _run(tmp_path, stem, ranks, *extra, fields=fields)
     assert proc.returncode == 0, proc.stderr
-    for name in ("probes.csv", "extrema.csv"):
+    for name in ("probes.csv", "extrema.csv", "crater.csv"):
+        if name == "crater.csv" and not (ref / name).exists():
+            continue
         assert (tmp_path / name).read_bytes() == (ref / name).read_bytes(), name
     a, b = _table(ref / "energy.csv"), _table(tmp_path / "energy.csv")
     assert a.shape == b.shape
@@ -97,7 +111,7 @@ def test_decomposed_run_gives_the_serial_probes_and_extrema_bitwise(tmp_path, se
     assert ranks_summary["size"] == ranks
     sizes = json.loads((ref / "summary.json").read_text())["sizes"]
     owned = [sum(z["owned"] for z in r) for r in zip(*ranks_summary["zones"])]
-    assert sum(owned) == sizes["nodes"] + sizes["particles"]
+    assert sum(owned) == sizes["nodes"] + sizes["particles"] + sizes.get("rigid_bodies", 0)
     if fields:  # the pieces of the fields against the serial fields.h5
         _check_fields(tmp_path, ref)
 
@@ -230,31 +244,50 @@ MAZARS = ("{model: mazars, density: 2300, young: 30 GPa, poisson: 0.22, tensile_
           "critical_damage: 0.99}")
 
 
-def test_bonds_broken_on_three_ranks_are_the_serial_ones_and_the_impact_stays_bitwise(tmp_path):
-    """The ogive into a Mazars block with bond breaking, 60 us (bonds break from about 50 us):
-    the ghosts' damage comes from their owners before the rule reads it, so a bond across a cut
-    breaks on both sides at the same step; the broken bonds of every particle, the probes and the
-    extrema are the serial run's."""
+def fragments_deck(quarter: bool, end: str = "60 us") -> str:
+    """The ogive into a Mazars block that fragments: bond breaking, the block's self-contact with
+    friction, fields of damage and broken bonds; whole or as a quarter with two mirror planes."""
     from tests.unit.impact_scene import ogive_into_block
 
     out = "  fields: {every: 10 us, variables: [displacement, damage, broken_bonds]}\n" + IMPACT_OUTPUT.split("\n", 1)[1]
     text = ogive_into_block(MAZARS, out).replace("    spacing: 2 mm\n", "    spacing: 2 mm\n    fracture: {criterion: damage}\n", 1)
-    text = text.replace("end: 20 us", "end: 60 us")
+    text = text.replace("end: 20 us", f"end: {end}")
+    text = text.replace("  - {parts: [projectile, slab]}\n", "  - {parts: [projectile, slab]}\n  - {parts: [slab, slab], friction: 0.2}\n")
+    for old, new in QUARTER if quarter else ():
+        assert old in text
+        text = text.replace(old, new)
+    return text
+
+
+@pytest.mark.parametrize("quarter,ranks", [(False, 3), (True, 2)])
+def test_bonds_broken_and_fragments_in_contact_on_several_ranks_are_the_serial_ones(tmp_path, quarter, ranks):
+    """The ogive into a Mazars block with bond breaking and the block's self-contact with
+    friction, 60 us (bonds break from about 50 us), whole on 3 ranks and as a quarter with two
+    mirror planes on 2: the ghosts' damage comes from their owners before the rule reads it, so a
+    bond across a cut breaks on both sides at the same step; each owned particle meets its
+    contact partners among the whole block's current points, in the serial order. The broken
+    bonds of every particle, the probes, the extrema, the crater and the contacts' peak forces
+    are the serial run's."""
     deck = tmp_path / "fracture.yaml"
-    deck.write_text(text)
+    deck.write_text(fragments_deck(quarter))
     one, three = tmp_path / "one", tmp_path / "three"
-    for out_dir, n in ((one, 1), (three, 3)):
+    for out_dir, n in ((one, 1), (three, ranks)):
         proc = _run(out_dir, str(deck), n, fields=True)
         assert proc.returncode == 0, proc.stderr
     for name in ("probes.csv", "extrema.csv", "crater.csv"):
         assert (one / name).read_bytes() == (three / name).read_bytes(), name
+    a, b = (json.loads((d / "summary.json").read_text())["contacts"] for d in (one, three))
+    assert a[1]["name"] == "slab" and a[1]["final_penetrating_particles"] > 20  # fragments touch
+    for x, y in zip(a, b):
+        assert x["peak_force"] == y["peak_force"] and x["final_penetrating_particles"] == y["final_penetrating_particles"]
+        assert y["final_energy"] == pytest.approx(x["final_energy"], rel=1e-12)
     with h5py.File(one / "fields.h5", "r") as f:
         n = int(np.isfinite(f["frames"]["time"][()]).sum())
         key = sorted(f["frames"]["slab"]["broken_bonds"])[n - 1]
         whole = f["frames"]["slab"]["broken_bonds"][key][()]
-    assert whole.sum() > 100  # bonds did break
+    assert whole.sum() > (20 if quarter else 100)  # bonds did break
     total = 0.0
-    for r in range(3):
+    for r in range(ranks):
         with h5py.File(three / "ranks" / f"r{r}" / "fields.h5", "r") as f:
             g = f["frames"]["slab"]
             ids = g["global_id"][key][()].astype(np.int64)

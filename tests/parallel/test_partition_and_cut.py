@@ -118,11 +118,29 @@ def test_a_serial_run_never_imports_mpi4py(tmp_path):
     assert proc.returncode == 0, proc.stderr
 
 
-def test_what_is_not_decomposed_yet_is_named_by_its_deck_key():
+def test_validate_ranks_counts_a_rigid_body_once_and_a_subcycled_zone_as_its_fe_zone():
+    from click.testing import CliRunner
+
+    from arlequin.cli import main
+    from tests.conftest import DECKS
+
+    res = CliRunner().invoke(main, ["validate", str(DECKS / "slab_impact.yaml"), "--ranks", "2", "--no-estimate",
+                                    "--set", "parts.core.spacing=4mm", "--set", "parts.slab.mesh.box.cells=[15,9,15]"])
+    assert res.exit_code == 0, res.output
+    rows = [ln.split() for ln in res.output.splitlines() if ln.strip().split()[:1] in (["0"], ["1"])]
+    assert sorted((r[0], r[1], r[2]) for r in rows if r[1] == "projectile") == [("0", "projectile", "1"),
+                                                                               ("1", "projectile", "0")]
+    res = CliRunner().invoke(main, ["validate", str(DECKS / "bar_mixed.yaml"), "--ranks", "2", "--no-estimate",
+                                    "--set", "time.subcycling=true"])
+    assert res.exit_code == 0, res.output
+
+
+def test_every_shipped_deck_runs_decomposed_and_what_is_not_is_named_by_its_deck_key():
     from arlequin.deck import load_deck
     from arlequin.parallel.decompose import refusals
     from tests.conftest import DECKS
 
-    assert refusals(load_deck(DECKS / "bar_mixed.yaml", [])) == []
-    found = refusals(load_deck(DECKS / "slab_impact_hjc.yaml", []))
-    assert any("contacts[2]" in f for f in found) and any("reference_update" in f for f in found)
+    for deck in sorted(DECKS.glob("*.yaml")):
+        assert refusals(load_deck(deck, [])) == [], deck.name
+    found = refusals(load_deck(DECKS / "slab_impact.yaml", ["contacts.0.friction=0.2"]))
+    assert found == ["contacts[0].friction"]
