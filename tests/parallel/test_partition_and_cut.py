@@ -125,7 +125,7 @@ def test_validate_ranks_counts_a_rigid_body_once_and_a_subcycled_zone_as_its_fe_
     from tests.conftest import DECKS
 
     res = CliRunner().invoke(main, ["validate", str(DECKS / "slab_impact.yaml"), "--ranks", "2", "--no-estimate",
-                                    "--set", "parts.core.spacing=4mm", "--set", "parts.slab.mesh.box.cells=[15,9,15]"])
+                                    "--set", "parts.core.spacing=4mm"])
     assert res.exit_code == 0, res.output
     rows = [ln.split() for ln in res.output.splitlines() if ln.strip().split()[:1] in (["0"], ["1"])]
     assert sorted((r[0], r[1], r[2]) for r in rows if r[1] == "projectile") == [("0", "projectile", "1"),
