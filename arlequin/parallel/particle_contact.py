@@ -38,10 +38,12 @@ class _WholeZone:
     gathered row, ``counts`` (size,) int64: rows per rank)."""
 
     def __init__(self, whole_physics, whole_mass, owned_gid, comm):
-        self.physics = whole_physics
         self.mass = np.ascontiguousarray(whole_mass)
         self.generation = -1
-        self.refresh()
+        self.refresh(whole_physics)
+        # the whole zone itself only where a reference update rebuilds its points (its piece's
+        # decomposition keeps it anyway); else its point arrays alone, not its pair arrays
+        self.physics = whole_physics if whole_physics.reference_update is not None else None
         parts = comm.allgather(np.asarray(owned_gid, dtype=np.int64))
         self.counts = np.array([q.shape[0] for q in parts], dtype=np.int64)
         self.order = np.concatenate(parts)
@@ -49,10 +51,10 @@ class _WholeZone:
         self.u = np.zeros((self.n, 3))
         self.v = np.zeros((self.n, 3))
 
-    def refresh(self) -> None:
+    def refresh(self, p=None) -> None:
         """The points of the whole zone's current reference (its images change with an update,
         arlequin/parallel/reference.py)."""
-        p = self.physics
+        p = self.physics if p is None else p
         self.n = p.n_particles
         self.n_all = p.n_all
         self.planes = bool(p.planes)
