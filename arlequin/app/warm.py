@@ -168,6 +168,8 @@ loads:
   - {{gravity: [0, 0, -9.81], parts: [sph]}}
 initial:
   - {{velocity: ["x", 0, 0], parts: [sph]}}
+contacts:
+  - {{parts: [fe_f, sph]}}   # the particles against an FE surface (none touch it: the kernels run)
 time: {{end: 1 us, safety: 0.9, max_steps: 6}}
 output:
   fields: {{every: 0.1 us, variables: [displacement, velocity, acceleration, stress]}}

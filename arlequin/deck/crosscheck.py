@@ -166,9 +166,15 @@ def _check_contact_kinds(src: _Quiet, kinds: dict, i: int, contact) -> None:
     if names[0] == names[1] and pair != ["sph", "sph"]:
         src.add(path, f"a self-contact (the same part twice) needs an sph part ({names[0]} is {pair[0]})",
                 names)
-    elif pair not in (["rigid", "sph"], ["fe", "rigid"], ["sph", "sph"]):
-        src.add(path, "must pair one rigid part and one sph or fe part, or sph parts (the same one "
-                "twice: its self-contact)", pair)
+    elif pair not in (["rigid", "sph"], ["fe", "rigid"], ["sph", "sph"], ["fe", "sph"]):
+        src.add(path, "must pair one rigid part and one sph or fe part, an fe and an sph part, or "
+                "sph parts (the same one twice: its self-contact)", pair)
+    elif pair == ["fe", "sph"]:  # particles against the fe part's boundary (arlequin/contact/surface.py)
+        for key, bad in (("friction", lambda v: v not in (0, 0.0)), ("stiffness", lambda v: v != "auto"),
+                         ("contact_distance", lambda v: True), ("skin", lambda v: True)):
+            if isinstance(contact, dict) and key in contact and bad(contact[key]):
+                src.add(("contacts", i, key), "not for a contact between an fe and an sph part (its "
+                        "particles against the fe part's surface: frictionless, auto stiffness)", contact[key])
     elif "rigid" in pair:
         for key in ("contact_distance", "skin"):
             if isinstance(contact, dict) and key in contact:

@@ -23,6 +23,8 @@ from arlequin.contact.particles import (
 )
 from arlequin.contact.particles import stable_step as particle_stable_step
 from arlequin.contact.penalty import KAPPA_AUTO, RigidContact, friction_settings
+from arlequin.contact.surface import SKIN_FRACTION as SURFACE_SKIN
+from arlequin.contact.surface import SurfaceContact, auto_stiffness, boundary_quads
 from arlequin.deck import DeckError
 from arlequin.deck.errors import NO_VALUE
 from arlequin.model.state import CouplingState, Prescribed, ZoneState
@@ -40,6 +42,9 @@ def build_contacts(deck, zones: list[ZoneState], dt_stable: float, warnings: lis
             contact, dt_stable = particle_contact(spec, zones, a, b, dt_stable, warnings)
             out.append(contact)
             continue
+        if {zones[a].kind, zones[b].kind} == {"fe", "sph"}:
+            out.append(surface_contact(deck, zones, a, b, dt_stable))
+            continue
         body, target = (a, b) if zones[a].kind == "rigid" else (b, a)
         zt = zones[target]
         label = f"{zones[body].name}+{zt.name}"
@@ -56,6 +61,30 @@ def build_contacts(deck, zones: list[ZoneState], dt_stable: float, warnings: lis
             dt_stable = float(lowered)
         out.append(RigidContact(label, body, target, k, 0.0, **fr))
     return out, dt_stable
+
+
+def surface_contact(deck, zones: list[ZoneState], a: int, b: int, dt_stable: float) -> SurfaceContact:
+    """The contact of the particles of an sph zone against the boundary of an fe zone
+    (arlequin/contact/surface.py): the boundary faces less those on the zone's symmetry planes,
+    a contact radius of half the particles' spacing, the auto stiffness."""
+    from arlequin.model.resource_counts import sph_planes
+
+    fe, sph = (a, b) if zones[a].kind == "fe" else (b, a)
+    zf, zs = zones[fe], zones[sph]
+    phys = zf.physics.fe if isinstance(zf.physics, SubcycledFE) else zf.physics
+    planes = sph_planes(deck, zf.name)  # the symmetry planes that reach the part, (axis, position)
+
+    def on_plane(faces):
+        tol = 1e-9 * max(float(np.ptp(zf.X, axis=0).max()), 1e-300)
+        out = np.zeros(faces.shape[0], dtype=bool)
+        for axis, pos in planes:
+            out |= np.all(np.abs(zf.X[faces, axis] - pos) <= tol, axis=1)
+        return out
+
+    quads = boundary_quads(phys.conn, on_plane)
+    radius = 0.5 * zs.spacing
+    k = auto_stiffness(zs.mass, zf.mass[np.unique(quads)] if quads.size else zf.mass, dt_stable)
+    return SurfaceContact(f"{zf.name}+{zs.name}", fe, sph, quads, zf.X, radius, SURFACE_SKIN * radius, k)
 
 
 def particle_contact(spec, zones: list[ZoneState], a: int, b: int, dt_stable: float,
@@ -217,6 +246,8 @@ class StepPolicy:
         dt = min(z.physics.stable_dt(z.u, z.v) for z in zones)
         for c in model.contacts:
             if not c.k_const > 0.0:  # an auto stiffness: fixed, within its bound (class docstring)
+                continue
+            if isinstance(c, SurfaceContact):  # (auto only: its k_const is 0)
                 continue
             if isinstance(c, ParticleContact):
                 m_min = float(min(np.min(zones[c.a].mass), np.min(zones[c.b].mass)))

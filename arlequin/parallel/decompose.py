@@ -34,6 +34,7 @@ import numpy as np
 from arlequin.contact.particles import ParticleContact
 from arlequin.contact.penalty import RigidContact
 from arlequin.contact.rigid import RigidBody
+from arlequin.contact.surface import SurfaceContact
 from arlequin.fe.zone import FEZone
 from arlequin.model.state import Model, NodalLoad, ZoneState
 from arlequin.parallel.contact import GatheredRigidContact
@@ -43,6 +44,7 @@ from arlequin.parallel.halo import Halo
 from arlequin.parallel.particle_contact import GatheredParticleContact, _WholeZone
 from arlequin.parallel.partition import rcb
 from arlequin.parallel.reference import ReferenceRecut, recut_loads, recut_prescribed
+from arlequin.parallel.surface_contact import GatheredSurfaceContact
 from arlequin.sph.neighbours import row_pairs
 from arlequin.sph.zone import SPHZone
 from arlequin.stepping.checkpoint import (
@@ -88,7 +90,7 @@ def model_refusals(model) -> list[str]:
     for c in model.contacts:
         if isinstance(c, RigidContact) and c.friction > 0.0:
             out.append(f"contacts ({c.name}: the rigid contact's friction is not decomposed yet)")
-        elif not isinstance(c, (RigidContact, ParticleContact)):
+        elif not isinstance(c, (RigidContact, ParticleContact, SurfaceContact)):
             out.append(f"contacts ({c.name}: {type(c).__name__} is not decomposed)")
     return out
 
@@ -471,6 +473,8 @@ def _cut_contact(c, model: Model, zones: list, comm):
         whole = {zi: _WholeZone(model.zones[zi].physics, model.zones[zi].mass, zones[zi].gid[: zones[zi].n_owned], comm)
                  for zi in sorted({c.a, c.b})}  # fmt: skip
         return GatheredParticleContact.cut(c, whole, comm)
+    if isinstance(c, SurfaceContact):
+        return GatheredSurfaceContact.cut(c, zones, comm)
     return GatheredRigidContact(c, comm)
 
 

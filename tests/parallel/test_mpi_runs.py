@@ -294,3 +294,25 @@ def test_bonds_broken_and_fragments_in_contact_on_several_ranks_are_the_serial_o
             assert np.array_equal(g["broken_bonds"][key][()], whole[ids])
             total += g["broken_bonds"][key][()].sum()
     assert total == whole.sum()
+
+
+def test_particles_against_an_fe_surface_on_three_ranks_are_the_serial_contact_bitwise(tmp_path):
+    """A steel FE block into a block of particles (tests/unit/test_surface_contact.py): every
+    rank holds the surface gathered from its nodes' owners, evaluates its owned particles, and
+    adds the reactions on the surface nodes in global particle order, so the hammer's and the
+    block's probes and the peak force are the serial run's to the bit."""
+    from tests.unit.test_surface_contact import hammer_deck
+
+    deck = tmp_path / "hammer.yaml"
+    deck.write_text(hammer_deck())
+    one, three = tmp_path / "one", tmp_path / "three"
+    for out, n in ((one, 1), (three, 3)):
+        proc = _run(out, str(deck), n)
+        assert proc.returncode == 0, proc.stderr
+    assert (one / "probes.csv").read_bytes() == (three / "probes.csv").read_bytes()
+    a, b = (json.loads((d / "summary.json").read_text())["contacts"][0] for d in (one, three))
+    assert a["peak_force"] == b["peak_force"] > 0
+    e1, e3 = _table(one / "energy.csv"), _table(three / "energy.csv")
+    scale = float(e1["kinetic"][0])
+    for col in ("kinetic", "internal", "contact", "total"):
+        assert np.max(np.abs(e1[col] - e3[col])) <= 1e-12 * scale, col
