@@ -42,7 +42,7 @@ from arlequin.parallel.coupling import GatheredCoupling
 from arlequin.parallel.guard import GatheredGuard
 from arlequin.parallel.halo import Halo
 from arlequin.parallel.particle_contact import GatheredParticleContact, _WholeZone
-from arlequin.parallel.partition import rcb
+from arlequin.parallel.partition import local_index, rcb
 from arlequin.parallel.reference import ReferenceRecut, recut_loads, recut_prescribed
 from arlequin.parallel.surface_contact import GatheredSurfaceContact
 from arlequin.sph.neighbours import row_pairs
@@ -403,12 +403,6 @@ def _restricted_state(z: ZoneState, keep: np.ndarray, n_owned: int, physics) -> 
                      gid=z.gid[keep].copy(), n_owned=int(n_owned), **sl)
 
 
-def _local_index(n: int, keep: np.ndarray) -> np.ndarray:
-    local = np.full(n, -1, dtype=np.int64)
-    local[keep] = np.arange(keep.shape[0])
-    return local
-
-
 def decompose(model: Model, comm) -> Model:
     """This rank's model: every zone cut to its owned points and ghosts, the couplings gathered,
     loads, prescribed motions and probes moved to local rows; ``decomposition`` set. Raises
@@ -427,7 +421,7 @@ def decompose(model: Model, comm) -> Model:
             keep = np.arange(z.n, dtype=np.int64)
             zones.append(_restricted_state(z, keep, z.n if rank == 0 else 0, z.physics))
             halos.append(None)
-            maps.append((_local_index(z.n, keep), part))
+            maps.append((local_index(z.n, keep), part))
             continue
         keep, n_full, n_owned, elements, n_own_el = local_points(z, part, rank)
         if isinstance(_fe_of(z.physics), FEZone):
@@ -440,7 +434,7 @@ def decompose(model: Model, comm) -> Model:
         halos.append(Halo(comm, keep, n_owned, part[keep]))
         if isinstance(physics, SPHZone) and physics.fracture is not None:
             physics.exchange_ghosts = halos[-1].forward_field
-        maps.append((_local_index(z.n, keep), part))
+        maps.append((local_index(z.n, keep), part))
     couplings = [dataclasses.replace(c, operator=GatheredCoupling(c.operator, comm, maps[c.fe], maps[c.sph], rank))
                  for c in model.couplings]
     prescribed = []

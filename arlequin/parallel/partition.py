@@ -48,3 +48,11 @@ def rcb(X: np.ndarray, n_parts: int, weight: np.ndarray | None = None) -> np.nda
         stack.append((idx[order[cut:]], first + k_low, k - k_low))
         stack.append((idx[order[:cut]], first, k_low))
     return part
+
+
+def local_index(n: int, keep: np.ndarray) -> np.ndarray:
+    """(n,) int64: the local row of each of n whole-zone points in a piece that keeps ``keep``
+    (in that order), -1 for the points it does not hold."""
+    local = np.full(n, -1, dtype=np.int64)
+    local[keep] = np.arange(keep.shape[0])
+    return local

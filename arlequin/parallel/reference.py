@@ -96,8 +96,8 @@ class ReferenceRecut:
     def _cut(self, model, decomposition, u: np.ndarray, v: np.ndarray) -> None:
         """Cut this rank's piece from the whole zone's reference; the zone's displacements and
         velocities are those of the whole zone ``u``, ``v`` (m, m/s)."""
-        from arlequin.parallel.decompose import _local_index
         from arlequin.parallel.halo import Halo
+        from arlequin.parallel.partition import local_index
 
         z, W = model.zones[self.zi], self.whole.physics
         keep, n_full, n_owned, _, _ = self._local_points(self.whole, self.part, self.comm.rank)
@@ -113,7 +113,7 @@ class ReferenceRecut:
         z.a, z.f_int, z.f_ext = np.zeros((m, 3)), np.zeros((m, 3)), np.zeros((m, 3))
         z.gid = keep.copy()
         decomposition.halos[self.zi] = Halo(self.comm, keep, n_owned, self.part[keep])
-        local = _local_index(W.n_particles, keep)
+        local = local_index(W.n_particles, keep)
         for c in model.couplings:
             if c.sph == self.zi:
                 c.operator.recut_sph(local)

@@ -282,9 +282,13 @@ BAD_DECKS = [
      "constraints.0.fix", "{fix: []", "must be a non-empty list of axes"),
     ("empty_parts", ("couplings:\n  - parts: [bar_fe, bar_sph]", "couplings:\n  - parts: []"),
      "couplings.0.parts", "  - parts: []", "must be a list of two part names, got []"),
-    ("contact_of_an_fe_part", ("loads: []", "loads: []\ncontacts:\n  - {parts: [bar_fe, bar_sph]}"),
-     "contacts.0.parts", "{parts: [bar_fe, bar_sph]}",
-     'must pair one rigid part and one sph or fe part, or sph parts (the same one twice: its self-contact), got ["fe", "sph"]'),
+    ("contact_of_an_fe_part", ("loads: []", "loads: []\ncontacts:\n  - {parts: [bar_fe, bar_fe]}"),
+     "contacts.0.parts", "{parts: [bar_fe, bar_fe]}",
+     'a self-contact (the same part twice) needs an sph part (bar_fe is fe), got ["bar_fe", "bar_fe"]'),
+    ("friction_of_an_fe_sph_contact", ("loads: []", "loads: []\ncontacts:\n  - {parts: [bar_fe, bar_sph], friction: 0.2}"),
+     "contacts.0.friction", "{parts: [bar_fe, bar_sph], friction: 0.2}",
+     "not for a contact between an fe and an sph part (its particles against the fe part's surface: "
+     "frictionless, auto stiffness), got 0.2"),
     ("mazars_on_an_fe_part", ("model: elastic ", "model: mazars\n    tensile_strength: 3 MPa\n"
      "    At: 1\n    Bt: 1e4\n    Ac: 1.2\n    Bc: 445 "), "parts.bar_fe.material", "material: concrete",
      "an fe part stays elastic: model mazars is only for sph parts (concrete is mazars)"),
