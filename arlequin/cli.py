@@ -1,4 +1,4 @@
-"""Command line: ``arlequin run | validate | check | sweep | point | compile``. No physics here.
+"""Command line: ``arlequin run | validate | check | sweep | point | plot | compile``. No physics here.
 
 Options and printing only. Each command imports what it needs inside its function, so that
 ``arlequin --help`` (and a mistyped option) imports neither numba nor pint nor the deck schema
@@ -353,6 +353,56 @@ def point_cmd(deck, name, path_csv, out, dt):
     check = (f"; halving it changes D by {result.halving_change:.2g}"
              if result.halving_change is not None else "")  # fmt: skip
     click.echo(f"{name}: {steps} steps of dt <= {result.dt:.4g} s{check} -> {written}")
+
+
+@main.command("plot")
+@click.argument("folder", metavar="DIR", type=click.Path(exists=True, file_okay=False))
+@click.option("--field", "field_name", default=None, metavar="NAME[.COMPONENT]",
+              help="A written field: damage, stress (von Mises; .pressure, .xx ...), velocity, displacement "
+                   "(magnitude; .x .y .z), ... Default: damage for an impact, else stress.")
+@click.option("--slice", "slice_", default=None, metavar="x|y|z=VALUE",
+              help="The section plane, e.g. y=0 or z=150mm (default: through the shot line of an impact, "
+                   "else the mid-plane across the model's thinnest extent).")
+@click.option("--time", "time_", default=None, metavar="T",
+              help="The frame nearest this time (s, or with a unit: 12us); default the last frame.")
+@click.option("-o", "--output", "png", required=True, type=click.Path(dir_okay=False), help="The PNG to write.")
+@click.option("--size", default="1200x800", show_default=True, metavar="WxH", help="Picture size in pixels.")
+@click.option("--range", "value_range", default=None, metavar="MIN,MAX",
+              help="Colour range in the field's drawn unit (default: the values drawn; damage 0,1).")
+def plot_cmd(folder, field_name, slice_, time_, png, size, value_range):
+    """Draw a section of the run in DIR at one field frame into a PNG (no ParaView needed).
+
+    FE parts as the cells the plane cuts, SPH parts as the particles within half a spacing of
+    it, rigid bodies as their outline at that time, a colour bar with units; an impact deck's
+    crater region from crater.csv. Reads a serial or a decomposed run's files.
+    """
+    from arlequin.app.picture import PictureError, draw, parse_slice, parse_time
+
+    try:
+        plane = parse_slice(slice_) if slice_ is not None else None
+        time = parse_time(time_) if time_ is not None else None
+        try:
+            width, height = (int(v) for v in size.lower().split("x"))
+            if not (16 <= width <= 10000 and 16 <= height <= 10000):
+                raise ValueError
+        except ValueError:
+            raise PictureError(f"--size {size!r}: write WIDTHxHEIGHT in pixels, each 16 to 10000") from None
+        limits = None
+        if value_range is not None:
+            try:
+                limits = tuple(float(v) for v in value_range.split(","))
+                if len(limits) != 2 or not limits[1] > limits[0]:
+                    raise ValueError
+            except ValueError:
+                raise PictureError(f"--range {value_range!r}: write MIN,MAX with MIN < MAX") from None
+        picture = draw(folder, png, field_name=field_name, plane=plane, time=time, size=(width, height),
+                       value_range=limits)
+    except PictureError as err:
+        click.echo(f"error: {err}", err=True)
+        sys.exit(EXIT_DECK)
+    click.echo(f"{picture.field} -> {picture.path}")
+    for note in picture.notes:
+        click.echo(f"  {note}")
 
 
 @main.command("compile")

@@ -219,6 +219,13 @@ def run_deck(deck, out_dir: Path | None = None, quiet: bool = False, after=None,
             raise _output_failure(err, out, summary, writers) from err
     if after is not None and lead:
         after(out / "summary.json", deck, model, summary)
+    if deck.output.picture and summary.get("stopped") is None:  # not after a stop request
+        if comm.size > 1:
+            comm.barrier()  # every rank's field file closed before rank 0 reads them
+        if lead:  # result.png (arlequin/app/picture.py): a failure to draw is a warning, never the run's
+            from arlequin.app.picture import result_picture
+
+            result_picture(out, log)
     summary["_output_dir"] = str(out)
     summary["_history"] = (times, values)
     return summary
@@ -396,7 +403,7 @@ def _peak_rss() -> int | None:
 
 # ---------------------------------------------------------------------------- restart, folder
 #: the files a run writes into its folder (globs); a fresh run removes those of an earlier one
-RESULT_FILES = ("summary.json", "probes.csv", "energy.csv", "extrema.csv", "crater.csv", "fields.h5",
+RESULT_FILES = ("summary.json", "probes.csv", "energy.csv", "extrema.csv", "crater.csv", "result.png", "fields.h5",
                 "fields-[0-9]*.h5", "fields*.xdmf", f"{CHECKPOINT_PREFIX}*", f"{CHECKPOINT_TMP}*",
                 f"{TMP_PREFIX}*")
 

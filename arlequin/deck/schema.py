@@ -1222,6 +1222,9 @@ class OutputSpec(Spec):
     energy: EnergySpec = EnergySpec()
     crater: CraterSpec | None = None
     checkpoint: CheckpointSpec | None = None
+    #: ``result.png`` at the end of the run (arlequin/app/picture.py); default: an impact deck's
+    #: (one with a ``crater`` measure, so a rigid projectile on an SPH target) that writes fields
+    picture: flag() | None = None
 
     @model_validator(mode="before")
     @classmethod
@@ -1231,6 +1234,15 @@ class OutputSpec(Spec):
         if isinstance(data, dict) and "fields" not in data:
             data = {**data, "fields": {}}
         return data
+
+    @model_validator(mode="after")
+    def _default_picture(self):
+        if self.picture and self.fields is None:
+            raise fail("needs field frames (the picture is drawn from fields.h5): remove "
+                       "output.fields: null, or set picture: false", self.picture, ("picture",))
+        if self.picture is None:
+            return self.model_copy(update={"picture": self.crater is not None and self.fields is not None})
+        return self
 
 
 # --- reference -------------------------------------------------------------------------------
