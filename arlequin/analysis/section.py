@@ -21,7 +21,8 @@ The two in-plane coordinates of a point are its other two components in increasi
   kept once, from the cell on the + side.
 * **Particles near the plane** (:func:`particles_near`): those with -s/2 < d <= s/2, s the
   lattice spacing: on a cubic lattice whose layers are parallel to the plane this half-open slab
-  of width s holds exactly one layer whatever the plane's position.
+  of width s holds exactly one layer whatever the plane's position; where it holds none (a plane
+  on the lattice's far face, its last layer at d = -s/2), -s/2 <= d < s/2.
 * **Outline of a closed triangulated surface** (:func:`surface_section`): each triangle whose
   vertices are on both sides gives one segment between the points where two of its edges cross
   the plane; together the segments are the surface's section polygon (a rigid body's outline).
@@ -141,16 +142,22 @@ def particles_near(points: np.ndarray, spacing: float, axis: int, position: floa
     1e-6 s of slack keeps a lattice layer that lies exactly on a bound (round-off) on the same side."""
     d = np.asarray(points, dtype=np.float64)[:, axis] - position
     half, slack = 0.5 * spacing, 1e-6 * spacing
-    return np.flatnonzero((d > -half + slack) & (d <= half + slack))
+    chosen = np.flatnonzero((d > -half + slack) & (d <= half + slack))
+    if chosen.size == 0:  # the plane on the lattice's far face: the layer below it
+        chosen = np.flatnonzero((d >= -half - slack) & (d < half - slack))
+    return chosen
 
 
 def surface_section(vertices: np.ndarray, triangles: np.ndarray, axis: int, position: float) -> np.ndarray:
     """(ns, 2, 2) float64 segments (m, in-plane coordinates) where the plane cuts the triangles
-    (module docstring). A vertex exactly on the plane counts as on its + side, so a triangle with
-    one there gives one segment and no triangle gives a point."""
+    (module docstring). A vertex exactly on the plane counts as on its + side; a triangle that only
+    touches the plane at a vertex gives no segment, so on a closed surface every segment end is
+    shared by exactly two segments (the plane through a body's axis, which holds vertices, too)."""
     x = np.asarray(vertices, dtype=np.float64)
     tri = np.asarray(triangles, dtype=np.intp)
     d = x[tri, axis] - position  # (nt, 3)
+    eps = 1e-9 * max(float(np.ptp(x, axis=0).max()), 1e-300)
+    d = np.where(np.abs(d) <= eps, 0.0, d)  # a vertex on the plane to round-off (sin(pi) = 1e-16) is on it
     pos = d >= 0.0
     n_pos = pos.sum(axis=1)
     cut = (n_pos == 1) | (n_pos == 2)
@@ -170,4 +177,6 @@ def surface_section(vertices: np.ndarray, triangles: np.ndarray, axis: int, posi
         t = dl / (dl - do)
         pl, po = xy[tri[rows, lone]], xy[tri[rows, other]]
         ends.append(pl + t[:, None] * (po - pl))
-    return np.stack(ends, axis=1)
+    segments = np.stack(ends, axis=1)
+    # a triangle touching the plane at one vertex gives a point: not a piece of the outline
+    return segments[np.any(segments[:, 0] != segments[:, 1], axis=1)]

@@ -17,7 +17,8 @@ ejected material as they are:
 * an FE part: the cells the plane cuts, each its section polygon with its vertices displaced by
   the displacement interpolated there (linear along each edge, as the hexahedron's own field),
   coloured by the cell value (a cell field: stress, damage) or by the node field interpolated the
-  same way and Gouraud-shaded inside (displacement, velocity, ...);
+  same way and linearly on a fan of triangles inside (displacement, velocity, ...), drawn as
+  filled bands one colour-map entry wide, so that each pixel has the colour of its value;
 * an SPH part: the particles with -s/2 < d <= s/2 (one lattice layer), each a disc of diameter s;
 * a rigid body: the outline where the plane cuts its surface (the triangulated shell the field
   files hold, at its position at that frame: its own ``displacement`` in the fields; without it, the
@@ -52,8 +53,9 @@ from arlequin.results.frame_read import NoFields, RunFields
 from arlequin.results.summary import atomic_write_bytes
 
 AXES = "xyz"
-#: the colour map of every field
+#: the colour map of every field, and its number of entries (matplotlib's)
 CMAP = "viridis"
+CMAP_ENTRIES = 256
 #: variable -> (unit drawn, factor from SI to it)
 UNITS = {"displacement": ("mm", 1e3), "velocity": ("m/s", 1.0), "acceleration": ("m/s^2", 1.0),
          "stress": ("MPa", 1e-6), "damage": ("-", 1.0), "broken_bonds": ("bonds", 1.0)}
@@ -445,7 +447,6 @@ def _render(run, frame, layers, plane, var, label, t, k, n_frames, impact, png, 
         vmin, vmax = vmin - half, vmax + half
     norm = Normalize(vmin, vmax)
     cmap = CMAP
-    mappable = None
     boxes, in_focus = [], []  # what was drawn (mm), and whether an impact's view holds it
     u_, v_ = in_plane(plane.axis)
     for layer in layers:
@@ -456,22 +457,27 @@ def _render(run, frame, layers, plane, var, label, t, k, n_frames, impact, png, 
             # the cells' edges where there are few enough to see between them
             edge = dict(edgecolors=(0.2, 0.2, 0.2, 0.35) if polys.shape[0] <= EDGES_UP_TO else "face",
                         linewidths=0.3 if polys.shape[0] <= EDGES_UP_TO else 0.0)
-            if layer["vertex_values"] is not None:  # a node field: Gouraud inside each fan triangle
+            if layer["vertex_values"] is not None:  # a node field, linear on each fan triangle
                 n, m = polys.shape[:2]
                 j = np.arange(1, m - 1)
-                tri = np.stack(np.broadcast_arrays((np.arange(n) * m)[:, None], (np.arange(n) * m)[:, None] + j,
-                                                   (np.arange(n) * m)[:, None] + j + 1), axis=-1)
+                first = (np.arange(n) * m)[:, None]
+                tri = np.stack(np.broadcast_arrays(first, first + j, first + j + 1), axis=-1)
                 tri = tri[j[None, :] + 1 < counts[:, None]]
-                xy = polys.reshape(-1, 2)
-                mappable = ax.tripcolor(Triangulation(xy[:, 0], xy[:, 1], tri), layer["vertex_values"].ravel(),
-                                        shading="gouraud", cmap=cmap, norm=norm)
+                xy, values = polys.reshape(-1, 2), layer["vertex_values"].ravel()
+                # the cells' copies of a shared vertex made one point: one connected triangulation
+                scale = 1e-9 * max(float(np.ptp(xy, axis=0).max()), 1e-300)
+                _, first_of, index = np.unique(np.round(xy / scale), axis=0, return_index=True, return_inverse=True)
+                # filled bands one colour-map entry wide (CMAP_ENTRIES): every pixel gets the colour
+                # its interpolated value maps to (Gouraud shading would blend the vertices' colours)
+                levels = np.linspace(vmin, vmax, CMAP_ENTRIES + 1)
+                ax.tricontourf(Triangulation(xy[first_of, 0], xy[first_of, 1], index.ravel()[tri]),
+                                          values[first_of], levels=levels, cmap=cmap, norm=norm, extend="both")
                 if polys.shape[0] <= EDGES_UP_TO:
                     ax.add_collection(PolyCollection(list(polys), facecolors="none", **edge))
             else:
                 coll = PolyCollection(list(polys), cmap=cmap, norm=norm, **edge)
                 if layer["cell_values"] is not None:
                     coll.set_array(layer["cell_values"])
-                    mappable = coll
                 else:
                     coll.set_facecolor((0.85, 0.85, 0.85))
                 ax.add_collection(coll)
@@ -484,7 +490,6 @@ def _render(run, frame, layers, plane, var, label, t, k, n_frames, impact, png, 
                                      linewidths=0)
             if layer["values"] is not None:
                 coll.set_array(layer["values"])
-                mappable = coll
             else:
                 coll.set_facecolor((0.85, 0.85, 0.85))
             ax.add_collection(coll)
@@ -500,7 +505,8 @@ def _render(run, frame, layers, plane, var, label, t, k, n_frames, impact, png, 
     if crater_text:
         notes.append(crater_text)
     # an impact: the target's section, the bodies and the crater; otherwise everything drawn
-    focus = [x for x, keep in zip(boxes, in_focus) if keep] if impact is not None else []
+    target_drawn = any(x["kind"] == "particles" and x["name"] == (impact or {}).get("target") for x in layers)
+    focus = [x for x, keep in zip(boxes, in_focus) if keep] if target_drawn else []
     pts = np.concatenate(focus or boxes)
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     pad = 0.04 * max(float((hi - lo).max()), 1e-9)
@@ -508,11 +514,10 @@ def _render(run, frame, layers, plane, var, label, t, k, n_frames, impact, png, 
     ax.set_ylim(lo[1] - pad, hi[1] + pad)
     ax.set_xlabel(f"{AXES[u_]} (mm)")
     ax.set_ylabel(f"{AXES[v_]} (mm)")
-    if mappable is None:
-        from matplotlib.cm import ScalarMappable
+    from matplotlib.cm import ScalarMappable
 
-        mappable = ScalarMappable(norm=norm, cmap=cmap)
-    fig.colorbar(mappable, ax=ax, shrink=0.9, label=label)
+    # the bar of the norm itself (a contour set's bar would tick its 256 band edges)
+    fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax, shrink=0.9, label=label)
     title = run.settings.get("title") or run.summary.get("deck") or str(run.out)
     ax.set_title(f"{title}\n{label.rsplit(' (', 1)[0]} at t = {t * 1e6:.4g} us (frame {k + 1} of {n_frames}), "
                  f"section {plane}", fontsize=9)
@@ -556,7 +561,12 @@ def _draw_crater(ax, run, frame, impact, plane, boxes) -> str | None:
         boxes.append(circle)
         return text
     lateral = u_ if v_ == kf else v_
-    corners_l = hit[lateral] + 0.5 * d * np.array([-1.0, -1.0, 1.0, 1.0])
+    off = abs(float(hit[plane.axis]) - plane.position)  # the section's distance from the shot line
+    if off > 0.5 * d + 1e-9 * max(d, abs(cf), 1e-3):
+        notes_off = f"; the section, {off * _MM:.3g} mm from the shot line, misses the crater"
+        return text + notes_off
+    half = math.sqrt(max(0.25 * d * d - off * off, 0.0))  # the crater circle's chord in the section
+    corners_l = hit[lateral] + half * np.array([-1.0, -1.0, 1.0, 1.0])
     corners_f = cf + inward * depth * np.array([0.0, 1.0, 1.0, 0.0])
     tip = (hit[lateral], cf + inward * dop)
     if lateral == u_:
