@@ -517,7 +517,9 @@ def _render(run, frame, layers, plane, var, label, t, k, n_frames, impact, png, 
     from matplotlib.cm import ScalarMappable
 
     # the bar of the norm itself (a contour set's bar would tick its 256 band edges)
-    fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax, shrink=0.9, label=label)
+    wide = (hi[0] - lo[0]) > 1.8 * (hi[1] - lo[1])  # a long section: the bar below it, as long
+    fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax, label=label,
+                 **(dict(location="bottom", shrink=0.8, aspect=40, pad=0.15) if wide else dict(shrink=0.9)))
     title = run.settings.get("title") or run.summary.get("deck") or str(run.out)
     ax.set_title(f"{title}\n{label.rsplit(' (', 1)[0]} at t = {t * 1e6:.4g} us (frame {k + 1} of {n_frames}), "
                  f"section {plane}", fontsize=9)

@@ -13,8 +13,9 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 
-#: what ``--help`` must not import: the kernels' compiler, the unit registry, the deck schema
-HEAVY = ("numba", "pint", "pydantic", "scipy", "h5py", "mpi4py", "arlequin.deck")
+#: what ``--help`` must not import: the kernels' compiler, the unit registry, the deck schema,
+#: the picture's plotting library
+HEAVY = ("numba", "pint", "pydantic", "scipy", "h5py", "mpi4py", "matplotlib", "arlequin.deck")
 
 _REPORT = (
     "import atexit, json, sys\n"
@@ -39,8 +40,8 @@ def _imported(args, tmp_path) -> tuple[subprocess.CompletedProcess, list[str]]:
 
 
 @pytest.mark.parametrize("args", [["--help"], ["--version"], ["run", "--help"], ["validate", "--help"],
-                                  ["check", "--help"], ["sweep", "--help"], ["point", "--help"],
-                                  ["compile", "--help"], ["run"]],
+                                  ["check", "--help"], ["sweep", "--help"], ["point", "--help"], ["plot", "--help"],
+                                  ["compile", "--help"], ["run"], ["plot"]],
                          ids=lambda a: " ".join(a) or "none")
 def test_help_version_and_usage_errors_import_neither_numba_nor_pint(args, tmp_path):
     res, heavy = _imported(args, tmp_path)

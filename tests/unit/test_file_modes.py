@@ -56,7 +56,7 @@ def test_every_file_of_a_run_has_the_mode_of_the_umask(tmp_path, mask):
     assert res.exit_code == 0, res.output
     names = sorted(p.name for p in out.iterdir())
     for required in ("summary.json", "extrema.csv", "crater.csv", "probes.csv", "energy.csv",
-                     "fields.h5", "fields.xdmf", "fields.projectile.xdmf", "fields.slab.xdmf"):
+                     "fields.h5", "fields.xdmf", "fields.projectile.xdmf", "fields.slab.xdmf", "result.png"):
         assert required in names
     assert not [n for n in names if n.startswith(TMP_PREFIX)]
     assert {n: _mode(out / n) for n in names} == {n: 0o666 & ~mask for n in names}
