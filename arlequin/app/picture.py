@@ -33,7 +33,8 @@ Colours: matplotlib's ``viridis``, over [0, 1] for damage, else over the values 
 ``value_range`` given). Lengths are drawn in mm, stress in MPa, displacement in mm. The PNG has
 exactly the pixels asked for and carries a text chunk ``arlequin`` (JSON: the section axes' box
 in pixels, its limits in mm, the field, its unit and colour range, the frame and time), so that a
-reader can map a pixel to a point of the section (the tests do).
+reader can map a pixel to a point of the section (the tests do), and, as every result file, the
+deck text (``arlequin-deck``), the settings (``arlequin-settings``) and the version (``Software``).
 """
 
 from __future__ import annotations
@@ -443,7 +444,7 @@ def _render(run, frame, layers, plane, var, label, t, k, n_frames, impact, png, 
         allv = allv[np.isfinite(allv)]
         vmin, vmax = (float(allv.min()), float(allv.max())) if allv.size else (0.0, 1.0)
     if not vmax > vmin:  # a uniform field: its value in the middle of the colour map
-        half = 0.5 * max(abs(vmin), 1e-30)
+        half = 0.5 * max(abs(vmin), 1.0)
         vmin, vmax = vmin - half, vmax + half
     norm = Normalize(vmin, vmax)
     cmap = CMAP
@@ -493,7 +494,7 @@ def _render(run, frame, layers, plane, var, label, t, k, n_frames, impact, png, 
             else:
                 coll.set_facecolor((0.85, 0.85, 0.85))
             ax.add_collection(coll)
-    for i, layer in enumerate(x for x in layers if x["kind"] == "outline"):
+    for layer in (x for x in layers if x["kind"] == "outline"):
         seg = layer["segments"]
         boxes.append(seg.reshape(-1, 2))
         in_focus.append(True)
@@ -531,7 +532,13 @@ def _render(run, frame, layers, plane, var, label, t, k, n_frames, impact, png, 
             "ylim": list(ax.get_ylim()), "field": label, "range": [vmin, vmax], "cmap": cmap, "frame": k,
             "time": t, "slice": {"axis": AXES[plane.axis], "position": plane.position}}
     buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=dpi, metadata={"arlequin": json.dumps(meta)})
+    # house rule 10: the picture carries the deck text, the settings and the version too
+    from arlequin import __version__
+
+    record = {"Software": f"arlequin {__version__}", "arlequin": json.dumps(meta),
+              "arlequin-deck": str(run.summary.get("deck_text") or run.fields.metadata.get("deck", "")),
+              "arlequin-settings": json.dumps(run.settings, sort_keys=True)}
+    fig.savefig(buffer, format="png", dpi=dpi, metadata=record)
     png.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(png, buffer.getvalue())  # a reader never sees half a picture
 

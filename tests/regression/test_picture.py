@@ -145,6 +145,9 @@ def test_an_impact_run_ends_with_result_png_through_the_shot_line_with_the_body_
     assert meta["field"] == "damage (-)" and meta["slice"] == {"axis": "y", "position": 0.0}
     assert meta["frame"] == 2 and meta["time"] == pytest.approx(20e-6, rel=0.05)  # the last frame
     summary = json.loads((impact_run / "summary.json").read_text())
+    text = Image.open(png).text  # as every result file: the deck, the settings, the version
+    assert text["arlequin-deck"] == summary["deck_text"] and text["Software"] == f"arlequin {summary['version']}"
+    assert json.loads(text["arlequin-settings"]) == summary["settings"]
     tip = 1e3 * (0.0205 + summary["rigid"]["projectile"]["tip_displacement"][2])  # mm, at the end
     # the ogive's outline: black at the nose tip, at the end of the run
     row, col = at(0.0, tip)
