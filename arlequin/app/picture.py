@@ -583,8 +583,9 @@ def _draw_crater(ax, run, frame, impact, plane, boxes) -> str | None:
     else:
         xy, tip_xy = np.column_stack([corners_f, corners_l]), tip[::-1]
     xy = xy * _MM
-    ax.plot(xy[:, 0], xy[:, 1], "--", color="red", lw=1.2,
-            label=f"crater: {d * _MM:.3g} mm wide, {depth * _MM:.3g} mm deep")
+    if d > 0.0:  # no face particle was ejected or broken: no crater to outline
+        ax.plot(xy[:, 0], xy[:, 1], "--", color="red", lw=1.2,
+                label=f"crater: {d * _MM:.3g} mm wide, {depth * _MM:.3g} mm deep")
     ax.plot([tip_xy[0] * _MM], [tip_xy[1] * _MM], marker="v" if inward < 0 else "^", color="red", ls="none",
             label=f"depth of penetration {dop * _MM:.3g} mm")
     boxes.append(xy)

@@ -187,3 +187,28 @@ def test_a_deck_that_asks_for_a_picture_without_fields_is_refused(tmp_path):
     res = _cli("validate", _impact_deck(tmp_path, picture="true"), "--no-estimate", "--set", "output.fields=null")
     assert res.exit_code == 2
     assert "output.picture" in res.output and "needs field frames" in res.output
+
+
+def test_without_a_displacement_field_the_body_is_placed_by_its_probe_and_the_summary(tmp_path):
+    """Fields of damage only: the particles in the reference configuration (said so), the body's
+    z from its displacement probe at the frame's time, x and y from summary.json's final tip
+    displacement at the last frame and in free flight (v_x = v_y = 0) before it."""
+    from tests.unit.impact_scene import ogive_into_block
+
+    output = ("  fields: {every: 10 us, variables: [damage]}\n  probes:\n"
+              "    - {name: tip_dz, point: [0, 0, \"20.5 mm\"], part: projectile, quantity: displacement, component: z}\n"
+              "  crater: {target: slab, face: {plane: {z: \"20 mm\"}}, projectile: projectile}")
+    deck = tmp_path / "impact.yaml"
+    deck.write_text(ogive_into_block("{model: elastic, density: 2300, young: 30 GPa, poisson: 0.22}", output))
+    assert _cli("run", deck, "-q", "-o", tmp_path / "run").exit_code == 0
+    res = _cli("plot", tmp_path / "run", "-o", tmp_path / "end.png")
+    assert res.exit_code == 0, res.output
+    assert "drawn in the reference one (no displacement field written)" in res.output
+    assert ("projectile: placed by z from probes.csv tip_dz; xy from summary.json's final tip displacement"
+            in res.output)
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    image, at, _ = _pixel_map(tmp_path / "end.png")
+    row, col = at(0.0, 1e3 * (0.0205 + summary["rigid"]["projectile"]["tip_displacement"][2]))
+    assert image[row - 1:row + 2, col - 1:col + 2, :3].min() < 0.25  # the nose tip's outline
+    res = _cli("plot", tmp_path / "run", "--time", "10us", "-o", tmp_path / "mid.png")
+    assert res.exit_code == 0 and "xy in free flight at the initial velocity" in res.output, res.output
