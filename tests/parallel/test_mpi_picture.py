@@ -37,6 +37,9 @@ def _arlequin(ranks, *args):
     return subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=TIMEOUT, cwd=ROOT)
 
 
+from arlequin.app.picture import Plane, draw  # noqa: E402
+
+
 def _pixels(png):
     from matplotlib.image import imread
 
@@ -59,10 +62,8 @@ def test_the_result_png_of_an_impact_on_two_ranks_is_the_serial_one(tmp_path):
     assert (tmp_path / "two" / "ranks" / "r1" / "fields.h5").exists() and not (tmp_path / "two" / "fields.h5").exists()
     np.testing.assert_array_equal(_pixels(tmp_path / "two" / "result.png"), _pixels(tmp_path / "one" / "result.png"))
     for field in ("velocity", "damage"):  # particles coloured by a node field, through the shot line
-        for name in ("one", "two"):
-            proc = _arlequin(1, "plot", tmp_path / name, "--field", field, "--time", "10us", "-o",
-                             tmp_path / f"{name}_{field}.png")
-            assert proc.returncode == 0, proc.stderr
+        for name in ("one", "two"):  # `arlequin plot`'s function, in this process
+            draw(tmp_path / name, tmp_path / f"{name}_{field}.png", field_name=field, time=10e-6)
         np.testing.assert_array_equal(_pixels(tmp_path / f"two_{field}.png"), _pixels(tmp_path / f"one_{field}.png"))
 
 
@@ -79,7 +80,5 @@ def test_a_mixed_bar_on_two_ranks_plots_the_serial_picture_of_every_field(tmp_pa
     assert (tmp_path / "two" / "ranks" / "r1" / "fields.h5").exists() and not (tmp_path / "two" / "fields.h5").exists()
     for field in ("stress", "velocity"):
         for name in ("one", "two"):
-            proc = _arlequin(1, "plot", tmp_path / name, "--field", field, "--slice", "z=2.4mm",
-                             "-o", tmp_path / f"{name}_{field}.png")
-            assert proc.returncode == 0, proc.stderr
+            draw(tmp_path / name, tmp_path / f"{name}_{field}.png", field_name=field, plane=Plane(2, 2.4e-3))
         np.testing.assert_array_equal(_pixels(tmp_path / f"two_{field}.png"), _pixels(tmp_path / f"one_{field}.png"))
