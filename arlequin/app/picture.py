@@ -44,7 +44,8 @@ import io
 import json
 import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from dataclasses import field as dataclass_field
 from pathlib import Path
 
 import numpy as np
@@ -96,7 +97,7 @@ class Picture:
     time: float
     field: str
     plane: Plane
-    notes: list[str] = field(default_factory=list)
+    notes: list[str] = dataclass_field(default_factory=list)
 
 
 def parse_slice(text: str) -> Plane:
@@ -239,10 +240,6 @@ def _label(var: str, component: str | None) -> str:
 def _impact(run: _Run) -> dict | None:
     crater = (run.settings.get("output") or {}).get("crater")
     return crater if isinstance(crater, dict) else None
-
-
-def _rigid_names(run: _Run, frame) -> list[str]:
-    return [name for name, b in frame.items() if b.kind == "triangle"]
 
 
 def _default_plane(run: _Run, frame, impact: dict | None) -> Plane:
