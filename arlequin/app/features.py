@@ -45,7 +45,8 @@ def frame_values(deck, model) -> int:
         for var in spec.variables:
             # symmetric tensors are written with nine components (results/fields.py)
             n += {"displacement": 3 * points, "velocity": 3 * points, "acceleration": 3 * points,
-                  "stress": 9 * cells, "damage": cells, "broken_bonds": points}.get(var, 0)
+                  "stress": 9 * cells, "damage": cells, "broken_bonds": points,
+                  "plastic_strain": cells, "temperature": cells}.get(var, 0)
     return n
 
 

@@ -116,6 +116,12 @@ def _check_part_materials(src: _Quiet, materials: dict, parts: dict, kinds: dict
                 f"model rigid is only for rigid parts ({name} is {kind})",
                 material,
             )
+        if kind == "fe" and isinstance(model, str) and isinstance(materials[material], dict):
+            for key in _sph_only_keys(model):
+                if materials[material].get(key) is not None:
+                    src.add(("materials", material, key),
+                            f"only for sph parts: an fe part does not erode ({name} is fe and uses "
+                            f"{material})", materials[material][key])
         if kind == "fe" and isinstance(model, str) and "fe" not in _part_kinds(model):
             # METHOD.md section 6: the FE zone never damages; damage belongs in the SPH zone
             src.add(
@@ -123,6 +129,14 @@ def _check_part_materials(src: _Quiet, materials: dict, parts: dict, kinds: dict
                 f"an fe part stays elastic: model {model} is only for sph parts ({material} is {model})",
                 material,
             )
+
+
+def _sph_only_keys(model: str) -> tuple[str, ...]:
+    """The keys of a material model that only an sph part may use (its module's
+    ``SPH_ONLY_KEYS``: j2's ``failure``, since an FE element does not erode); none by default."""
+    from arlequin.materials import MATERIALS
+
+    return tuple(getattr(MATERIALS.get(model), "SPH_ONLY_KEYS", ()))
 
 
 def _part_kinds(model: str) -> tuple[str, ...]:

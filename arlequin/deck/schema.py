@@ -1122,7 +1122,8 @@ class TimeSpec(Spec):
 
 
 # --- output ------------------------------------------------------------------------------------
-_FIELD_VARIABLES = ("displacement", "velocity", "acceleration", "stress", "damage", "broken_bonds")
+_FIELD_VARIABLES = ("displacement", "velocity", "acceleration", "stress", "damage", "broken_bonds",
+                    "plastic_strain", "temperature")
 FieldVariable = choice(*_FIELD_VARIABLES)
 
 

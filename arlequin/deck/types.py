@@ -130,6 +130,8 @@ RANGES = MappingProxyType(
         "force": (1e15, 0.0, "N", "1e15 N at most"),
         "energy": (1e18, 0.0, "J", "1e18 J at most"),
         "strain_rate": (1e12, 1e-12, "1/s", "1e12 /s at most"),
+        "temperature": (1e6, 1e-3, "K", "1e6 K at most"),
+        "specific_heat": (1e6, 1e-3, "J/(kg*K)", "1e6 J/kg/K at most"),
     }
 )
 

@@ -92,6 +92,8 @@ DIMENSIONS = MappingProxyType(
         "force": ("N", "a force"),
         "energy": ("J", "an energy"),
         "strain_rate": ("1/s", "a strain rate"),
+        "temperature": ("K", "a temperature"),
+        "specific_heat": ("J/(kg*K)", "a specific heat"),
     }
 )
 
@@ -99,10 +101,11 @@ _SI_UNIT = MappingProxyType(
     {name: ureg.parse_units(unit) for name, (unit, _) in DIMENSIONS.items()}
 )
 
-# A decimal number, then optionally a unit that starts with a letter (or µ, %, °).
+# A decimal number, then optionally a unit that starts with a letter (or µ, %, °, or / for a
+# reciprocal unit: "1e3 /s").
 _QUANTITY = re.compile(
     r"^\s*(?P<number>[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?)"
-    r"\s*(?P<unit>(?:[A-Za-z\u00b5\u03bc%\u00b0][A-Za-z0-9\u00b5\u03bc%\u00b0_/*^.() \-]*)?)\s*$"
+    r"\s*(?P<unit>(?:[A-Za-z\u00b5\u03bc%\u00b0/][A-Za-z0-9\u00b5\u03bc%\u00b0_/*^.() \-]*)?)\s*$"
 )
 
 
@@ -134,6 +137,8 @@ def is_quantity_text(text: str) -> bool:
 
 
 def _parse_unit(text: str):
+    if text.startswith("/"):  # "1e3 /s": a reciprocal unit
+        text = "1" + text
     try:
         unit = ureg.parse_units(text)
     except Exception:  # pint raises several unrelated types for bad unit text
@@ -217,6 +222,9 @@ def to_si(value: object, dimension: str) -> float:
     target = _SI_UNIT[dimension]
     if unit.dimensionality != target.dimensionality:
         raise UnitError(f"must be {phrase}", value)
+    # degC, degF: an affine scale, converted as such (not by a factor)
+    if dimension == "temperature" and float(ureg.Quantity(0.0, unit).to(target).magnitude) != 0.0:
+        return _check_finite(float(ureg.Quantity(float(number), unit).to(target).magnitude), value)
     return _scaled(number, _factor(unit, target), value)
 
 

@@ -23,6 +23,8 @@ from arlequin.materials.base import Material
 from arlequin.model.zone import copy_into
 
 ELEMENTS = ("hex8_reduced", "hex8_full")
+#: output fields read from the material's history (zeros where it has none)
+MATERIAL_FIELDS = ("damage", "plastic_strain", "temperature")
 
 #: Zones with fewer elements run the serial drivers (same results, no thread wake-ups).
 PARALLEL_MIN_ELEMENTS = 2048
@@ -339,13 +341,22 @@ class FEZone:
         return "hexahedron", self.conn
 
     def field(self, name: str) -> tuple[str, np.ndarray] | None:
-        """("cell", (ne, 6) Cauchy stress, Pa) for "stress", ("cell", (ne,) zeros) for "damage"
-        (no FE material has damage), ("node", (nn,) zeros) for "broken_bonds", else None (zone
-        interface)."""
+        """("cell", (ne, 6) Cauchy stress, Pa) for "stress", ("cell", (ne,)) for "damage" (zeros
+        unless the material has damage) and for a field of the material's history
+        (``Material.fields``: "plastic_strain", "temperature"; the mean over the element's points,
+        weighted by their reference volumes; zeros where the material has none), ("node", (nn,)
+        zeros) for "broken_bonds", else None (zone interface)."""
         if name == "stress":
             return "cell", self.element_stress()
-        if name == "damage":
-            return "cell", np.zeros(self.n_elements)
+        if name in MATERIAL_FIELDS:
+            values = self.material.state_field(name, self.state)
+            if values is None:
+                return "cell", np.zeros(self.n_elements)
+            nq = self.wV.shape[1]
+            if nq > 1:
+                w = self.wV / self.wV.sum(axis=1, keepdims=True)
+                values = np.einsum("eq,eq->e", w, values.reshape(self.n_elements, nq))
+            return "cell", values
         if name == "broken_bonds":  # an FE zone has no bonds to break
             return "node", np.zeros(self.n_nodes)
         return None

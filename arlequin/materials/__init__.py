@@ -7,7 +7,7 @@ builds the discriminated union of the materials from this mapping
 here.
 """
 
-from arlequin.materials import elastic, hjc, mazars, neo_hookean, rigid
+from arlequin.materials import elastic, hjc, j2, mazars, neo_hookean, rigid
 from arlequin.materials.base import Material
 
 MATERIALS = {
@@ -15,6 +15,7 @@ MATERIALS = {
     "neo_hookean": neo_hookean,
     "mazars": mazars,
     "hjc": hjc,
+    "j2": j2,
     "rigid": rigid,
 }
 

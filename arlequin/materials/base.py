@@ -70,6 +70,10 @@ class Material:
     bulk_modulus_max : float
         Stiffest bulk modulus the model reaches (Pa), for wave speeds and stable steps; 0: the
         elastic one, E / (3 (1 - 2 nu)) (a compacting model's locked modulus is larger).
+    fields : tuple of (str, int, float)
+        Output fields the law's history holds beyond ``damage``: (field name, column of
+        ``state``, offset added), e.g. ("plastic_strain", k, 0.0); the zones give them per point
+        (SPH) or averaged over an element's points (FE) (arlequin/model/zone.py ``field``).
     reference_update : numba dispatcher or None
         ``reference_update(F, ratio, state, work)``: carries the history over to the configuration
         of F as the new reference (an SPH zone's reference update, arlequin/sph/zone.py), each
@@ -89,6 +93,7 @@ class Material:
     state_names: tuple[str, ...] = ()
     bulk_modulus_max: float = 0.0
     reference_update: Callable | None = None
+    fields: tuple[tuple[str, int, float], ...] = ()
 
     def __post_init__(self):
         if len(self.state_names) != self.n_state:
@@ -126,6 +131,17 @@ class Material:
         if k <= lam + 2.0 * mu / 3.0:
             return self.poisson
         return float((3.0 * k - 2.0 * mu) / (2.0 * (3.0 * k + mu)))
+
+    def state_field(self, name: str, state: np.ndarray) -> np.ndarray | None:
+        """(n,) values of the output field ``name`` read from the history rows ``state`` (n,
+        n_state) (:attr:`fields`; "damage" from :attr:`damage_index`), or None if the law has
+        no such field."""
+        if name == "damage" and self.damage_index >= 0:
+            return state[:, self.damage_index].copy()
+        for field, column, offset in self.fields:
+            if field == name:
+                return state[:, column] + offset
+        return None
 
     def initial_state(self, n_points: int) -> np.ndarray:
         """History array (n_points, n_state) at t = 0."""

@@ -374,7 +374,7 @@ def _output_rows(deck, fe_c: dict, sph_c: dict, steps: int) -> tuple[list[Row], 
 
 def _frame_values(variables, points, cells) -> int:
     per = {"displacement": 3 * points, "velocity": 3 * points, "acceleration": 3 * points,
-           "stress": 9 * cells, "damage": cells}  # tensors: nine components (results/fields.py)
+           "stress": 9 * cells, "damage": cells, "plastic_strain": cells, "temperature": cells}  # tensors: nine components (results/fields.py)
     return sum(per.get(v, 0) for v in variables)
 
 

@@ -31,6 +31,17 @@ SIZE_RATIO = 100.0
 FEW_STEPS = 10
 
 
+def material_warnings(deck, warnings: list) -> None:
+    """Append to ``warnings`` what each material's module finds doubtful in its constants (its
+    ``warnings(spec, name)``, e.g. a j2 flow curve that softens); nothing for the others."""
+    from arlequin.materials import MATERIALS
+
+    for name, spec in deck.materials.items():
+        check = getattr(MATERIALS.get(spec.model), "warnings", None)
+        if check is not None:
+            warnings.extend(check(spec, name))
+
+
 def part_sizes(deck, geoms: dict, zones: list) -> dict[str, float]:
     """The size (m) of each part: the largest side of its points' bounding box (for SPH, one
     spacing wider: the particles' volumes), or a rigid body's largest dimension."""

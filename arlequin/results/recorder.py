@@ -46,6 +46,13 @@ def field_sources(zone) -> np.ndarray | None:
     return zone.physics.field_points(zone.X)[1]
 
 
+def material_field(zone, name: str) -> tuple[str, np.ndarray]:
+    """The zone's ("cell" | "node", values) of material field ``name``; a zone that has no such
+    field (a rigid body's plastic strain) gives zeros at its points."""
+    field = zone.physics.field(name)
+    return ("node", np.zeros(zone.u.shape[0])) if field is None else field
+
+
 def zone_fields(zone, variables, dt: float, sources: np.ndarray | None = None) -> dict:
     """The requested output variables of one zone, as arrays keyed by variable name; with
     ``sources`` (:func:`field_sources`), node values are gathered onto the block's points."""
@@ -58,8 +65,8 @@ def zone_fields(zone, variables, dt: float, sources: np.ndarray | None = None) -
             values = zone.v + 0.5 * dt * zone.a
         elif var == "acceleration":
             values = zone.a
-        else:  # a material field of the zone (stress, damage, broken_bonds)
-            where, values = zone.physics.field(var)
+        else:  # a material field of the zone (stress, damage, broken_bonds, plastic_strain, ...)
+            where, values = material_field(zone, var)
         out[var] = values[sources] if sources is not None and where == "node" else values
     return out
 
@@ -74,7 +81,7 @@ def field_blocks(model, variables) -> list[Block]:
             if name in ("displacement", "velocity", "acceleration"):
                 var[name] = ("node", 3)
             else:
-                where, values = z.physics.field(name)
+                where, values = material_field(z, name)
                 var[name] = (where, 1 if values.ndim == 1 else values.shape[1])
         cells, conn = z.physics.field_mesh()
         points = z.physics.field_points(z.X)[0] if cells == "triangle" else z.X

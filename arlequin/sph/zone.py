@@ -746,12 +746,16 @@ class SPHZone:
 
     def field(self, name: str) -> tuple[str, np.ndarray] | None:
         """("node", (n, 6) Cauchy stress, Pa) for "stress", ("node", (n,) damage D) for
-        "damage", ("node", (n,) removed-bond count, as float) for "broken_bonds", else None
-        (zone interface)."""
+        "damage", ("node", (n,)) for a field of the material's history (``Material.fields``:
+        "plastic_strain", "temperature"; zeros where the material has none), ("node", (n,)
+        removed-bond count, as float) for "broken_bonds", else None (zone interface)."""
         if name == "stress":
             return "node", self.particle_stress()
         if name == "damage":
             return "node", self.damage()
+        if name in ("plastic_strain", "temperature"):
+            values = self.material.state_field(name, self.state)
+            return "node", np.zeros(self.n_particles) if values is None else values
         if name == "broken_bonds":
             return "node", self.broken_bonds().astype(np.float64)
         return None
