@@ -1,4 +1,4 @@
-"""Material kernel speed: microseconds per point of the Mazars and elastic stress kernels.
+"""Material kernel speed: microseconds per point of the Mazars, elastic, HJC and J2 stress kernels.
 
 Times ``Material.stress`` on ``--points`` material points (default 10^5) with random
 deformation gradients F = I + s N(0, 1) (s = 1e-3: most points past the damage threshold, a mix
@@ -15,7 +15,8 @@ kappa0 7.05608e-4, At 1, Bt 1e4, Ac 1.2, Bc 201.42, delay a 1, tau_c 8 us, dt 10
 ``--check`` compares the closed-form update with the Jacobi one on random strain tensors,
 degenerate ones included (uniaxial, two or three equal eigenvalues, nearly equal ones, zero),
 over three history-carrying calls, and prints the largest differences of stress and damage.
-Target (issue 14): at most 0.15 us per point on 2 threads (0.44 with Jacobi, 0.04 elastic).
+Target (issue 14): at most 0.15 us per point on 2 threads (0.44 with Jacobi, 0.04 elastic);
+(issue 22) J2 at most 0.12 us per point on 2 threads.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ import numpy as np
 from numba import njit, prange
 
 from arlequin.materials import hjc as H
+from arlequin.materials import j2 as J2
 from arlequin.materials import mazars as M
 from arlequin.materials.elastic import elastic_stress, green_lagrange, svk_point
 
@@ -139,7 +141,20 @@ KERNELS = {
     "elastic": (elastic_stress, PARAMS[:2].copy(), 0),
     # the impact concrete's f_c and T, HJC 1993's other constants
     "hjc": (H.hjc_stress, H.pack_params(YOUNG, NU, 115e6, 19.3e6), H.N_STATE),
+    # J2: the Taylor bar's copper (E 117 GPa, nu 0.35, 400 MPa, linear 100 MPa) below yield
+    # (most points elastic at s = 1e-3), then every call plastic (F alternating between I + s N
+    # and I - s N at s = 1e-2: each call reverses the flow), linear and Johnson-Cook (4340 steel,
+    # Johnson & Cook 1983's A B n C m, adiabatic heating: the Newton iteration on the rate term)
+    "j2_linear": (J2.j2_stress, J2.pack_params(117e9, 0.35, "linear", 400e6, 100e6), J2.N_STATE),
+    "j2_linear_plastic": (J2.j2_stress, J2.pack_params(117e9, 0.35, "linear", 400e6, 100e6),
+                          J2.N_STATE),
+    "j2_jc_plastic": (J2.j2_stress, J2.pack_params(200e9, 0.29, "johnson_cook", 792e6, 510e6, n=0.26,
+                                                    C=0.014, m=1.03, rate_ref=1.0, room=293.0,
+                                                    melt=1793.0, heat=0.9 / (7830.0 * 477.0)),
+                      J2.N_STATE),
 }
+#: kernels timed with every call past yield (module docstring): F alternates between I +- s N
+PLASTIC_EVERY_CALL = {"j2_linear_plastic", "j2_jc_plastic"}
 
 
 def bench(name: str, n: int, calls: int, runs: int, threads: int) -> tuple[float, ...]:
@@ -149,7 +164,11 @@ def bench(name: str, n: int, calls: int, runs: int, threads: int) -> tuple[float
     numba.set_num_threads(threads)
     kernel, params, n_state = KERNELS[name]
     rng = np.random.default_rng(5)
-    F = np.eye(3) + 1.0e-3 * rng.normal(size=(n, 3, 3))
+    N = rng.normal(size=(n, 3, 3))
+    F = np.eye(3) + 1.0e-3 * N
+    Fs = (F, F)
+    if name in PLASTIC_EVERY_CALL:
+        Fs = (np.eye(3) + 1.0e-2 * N, np.eye(3) - 1.0e-2 * N)
     P = np.zeros((n, 3, 3))
     psi = np.zeros(n)
     times, cpu = [], []
@@ -157,8 +176,8 @@ def bench(name: str, n: int, calls: int, runs: int, threads: int) -> tuple[float
         state = np.zeros((n, n_state))
         c0 = time.process_time()
         t0 = time.perf_counter()
-        for _ in range(calls if r else 1):
-            kernel(F, params, state, DT, P, psi)
+        for c in range(calls if r else 1):
+            kernel(Fs[c % 2], params, state, DT, P, psi)
         t1 = time.perf_counter()
         c1 = time.process_time()
         if r:  # run 0 compiles and touches the memory

@@ -171,14 +171,29 @@ def flow_stress(ep, d, h, theta_t, p):
 
 @njit(cache=True, inline="always")
 def plastic_increment(q_tr, ep0, h, theta_t, mu, p):
-    """The root d of q_tr - 3 mu d - sigma_y(ep0 + d, d / h) = 0 (module docstring): closed form
-    for linear hardening, else Newton safeguarded by bisection on [0, (q_tr - sigma_y0) / (3 mu)]
-    (g is decreasing: sigma_y grows with d)."""
+    """The root d of g(d) = q_tr - 3 mu d - sigma_y(ep0 + d, d / h) = 0 (module docstring), g
+    decreasing (sigma_y grows with d), g(0) > 0 >= g(d0), d0 = (q_tr - sigma_y(ep0)) / (3 mu).
+
+    Linear hardening without rate term: d = (q_tr - sigma_y(ep0)) / (3 mu + H). Otherwise Newton's
+    method safeguarded by bisection on the bracket. With the rate term the bracket is first cut
+    at the rate d_k = h rate_ref where it starts; above it the iteration runs in ln d, where the
+    rate term is linear (in d it needs one step per factor of a few: the root of a small overshoot
+    lies many decades above d_k)."""
     s0, ds0 = flow_stress(ep0, 0.0, h, theta_t, p)
     if p[2] < 0.5:
         return (q_tr - s0) / (3.0 * mu + ds0)
     lo = 0.0
     hi = (q_tr - s0) / (3.0 * mu)
+    logarithmic = False
+    if p[6] != 0.0 and h > 0.0:
+        xk = h * p[8]
+        if xk < hi:
+            s, _ = flow_stress(ep0 + xk, xk, h, theta_t, p)
+            if q_tr - 3.0 * mu * xk - s > 0.0:
+                lo = xk
+                logarithmic = True
+            else:
+                hi = xk
     x = hi
     for _ in range(NEWTON_ITERATIONS):
         s, ds = flow_stress(ep0 + x, x, h, theta_t, p)
@@ -187,9 +202,12 @@ def plastic_increment(q_tr, ep0, h, theta_t, mu, p):
             lo = x
         else:
             hi = x
-        if abs(g) <= NEWTON_TOLERANCE * q_tr or hi - lo <= 1e-16 * hi:
+        if abs(g) <= NEWTON_TOLERANCE * q_tr or hi - lo <= 1e-15 * hi:
             break
-        xn = x + g / (3.0 * mu + ds)
+        if logarithmic:  # Newton in y = ln d: dg/dy = d dg/dd
+            xn = x * math.exp(g / (x * (3.0 * mu + ds)))
+        else:
+            xn = x + g / (3.0 * mu + ds)
         if not (lo < xn < hi):
             xn = 0.5 * (lo + hi)
         x = xn
@@ -216,16 +234,6 @@ def log_divided(a, b):
     if d == 0.0:
         return 1.0 / a
     return math.log1p(d / a) / d
-
-
-@njit(cache=True, inline="always")
-def power_divided(a, b, beta, ab):
-    """Divided difference of x^beta: (b^beta - a^beta) / (b - a), beta a^(beta-1) at b = a;
-    ``ab`` = a^beta. By expm1 and log1p (the digits of a near pair are kept)."""
-    d = b - a
-    if d == 0.0:
-        return beta * ab / a
-    return ab * math.expm1(beta * math.log1p(d / a)) / d
 
 
 # ----------------------------------------------------------------------------- the point
@@ -303,7 +311,7 @@ def j2_point(F, p, st, dt, P):
     e01 = f1 * b01 + f12 * m01
     e02 = f1 * b02 + f12 * m02
     e12 = f1 * b12 + f12 * m12
-    theta = 0.5 * (math.log(la) + math.log(lb) + math.log(lc))  # ln J (tr eps, from the eigenvalues)
+    theta = e00 + e11 + e22  # ln J = tr eps
     third = theta / 3.0
     x00 = e00 - third
     x11 = e11 - third
@@ -357,10 +365,15 @@ def j2_point(F, p, st, dt, P):
             heat0 += p[11] * dw
         # be_new = J^(2/3 (1 - beta)) be^beta (same divided differences), Cp^-1 = F^-1 be_new F^-T
         cj = math.exp(2.0 * third * (1.0 - beta))
-        pa = la ** beta
-        pb = lb ** beta
-        h1 = power_divided(la, lb, beta, pa)
-        h2 = power_divided(lb, lc, beta, pb)
+        # the divided differences of x^beta from those of ln (2 f1 (lb - la) = ln(lb / la)):
+        # (lb^beta - la^beta) / (lb - la) = la^beta expm1(beta ln(lb / la)) / (lb - la)
+        pa = math.exp(2.0 * beta * fa)  # la^beta
+        da = lb - la
+        db = lc - lb
+        ea = math.expm1(2.0 * beta * f1 * da)
+        pb = pa * (1.0 + ea)  # lb^beta
+        h1 = pa * ea / da if da > 0.0 else beta * pa / la
+        h2 = pb * math.expm1(2.0 * beta * f2 * db) / db if db > 0.0 else beta * pb / lb
         if lc > la:
             h12 = (h2 - h1) / (lc - la)
         else:
