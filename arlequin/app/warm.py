@@ -265,6 +265,30 @@ output:
   probes:
     - {name: v, point: ["3 mm", "3 mm", "3 mm"], quantity: velocity, component: z}
 """,
+    # J2 metals: linear hardening in an FE bar and in an SPH part with its reference updated,
+    # Johnson-Cook with heating and failure in an SPH part whose failed bonds break
+    "j2_metals": """
+materials:
+  copper: {model: j2, density: 8930, young: 117 GPa, poisson: 0.35, yield_stress: 400 MPa,
+           hardening: {linear: 100 MPa}}
+  steel: {model: j2, density: 7830, young: 200 GPa, poisson: 0.29, specific_heat: 477 J/kg/K,
+          hardening: {johnson_cook: {A: 792 MPa, B: 510 MPa, n: 0.26, C: 0.014, m: 1.03,
+                                     rate_ref: 1 /s, room: 293 K, melt: 1793 K}},
+          failure: {johnson_cook: {D1: 0.05, D2: 3.44, D3: -2.12, D4: 0.002, D5: 0.61}}}
+parts:
+  bar: {kind: fe, material: copper, mesh: {box: {min: [0, 0, 0], max: ["4 mm", "2 mm", "2 mm"], cells: [4, 2, 2]}}}
+  chunk: {kind: sph, material: steel, spacing: 0.5 mm, fracture: {criterion: damage},
+          region: {box: {min: [0, "4 mm", 0], max: ["3 mm", "6 mm", "2 mm"]}}}
+  updated: {kind: sph, material: copper, spacing: 0.5 mm, reference_update: {every: 2},
+            region: {box: {min: [0, "8 mm", 0], max: ["2 mm", "10 mm", "2 mm"]}}}
+initial:
+  - {velocity: ["1e5 * x", 0, 0]}
+time: {end: 2 us, safety: 0.9, max_steps: 6}
+output:
+  fields: {every: 0.2 us, variables: [displacement, stress, plastic_strain, temperature, damage]}
+  probes:
+    - {name: v, point: ["2 mm", "1 mm", "1 mm"], quantity: velocity, component: x}
+""",
 }
 
 #: module constants that choose a kernel's serial or parallel (prange) variant by model size; the

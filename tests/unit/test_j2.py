@@ -287,3 +287,53 @@ def test_a_flow_curve_that_softens_gives_a_warning(tmp_path):
     (message,) = J.warnings(spec(soft), "metal")
     assert "materials.metal" in message and "softens" in message
     assert J.warnings(spec(MATERIAL), "metal") == []
+
+
+BAR = """
+materials:
+  copper: {model: j2, density: 8930, young: 117 GPa, poisson: 0.35, yield_stress: 400 MPa,
+           hardening: {linear: 100 MPa}}
+parts:
+  bar: {kind: fe, material: copper, mesh: {box: {min: [0, 0, 0], max: ["8 mm", "2 mm", "2 mm"], cells: [8, 2, 2]}}}
+constraints:
+  - {symmetry: x, where: {plane: {x: 0}}}
+  - {symmetry: y, where: {plane: {y: 0}}}
+  - {symmetry: z, where: {plane: {z: 0}}}
+  - {velocity: [20, null, null], where: {plane: {x: "8 mm"}}, history: {ramp: 2 us}}
+time: {end: 30 us, safety: 0.9}
+output:
+  fields: {every: 10 us, variables: [plastic_strain, stress]}
+  probes:
+    - {name: tip, point: ["8 mm", "1 mm", "1 mm"], quantity: velocity, component: x}
+"""
+
+
+def test_an_fe_bar_pulled_past_yield_closes_its_energy_balance_with_the_plastic_work(tmp_path):
+    """A copper bar (quarter model) pulled at 20 m/s to about 7 % strain: the prescribed end's
+    work goes into kinetic, elastic and hourglass energy and the plastic work (the damage
+    column); the balance closes to 2e-4 of the work (measured 1.3e-4 at safety 0.9, 3.3e-5 at
+    0.45: the step's O(dt^2)), and the plastic work is most of it."""
+    import csv
+
+    from arlequin.app.runner import run_deck
+    from arlequin.deck import load_deck_text
+    from arlequin.results.fields_read import read_fields
+
+    keep = {}
+    s = run_deck(load_deck_text(BAR, tmp_path), tmp_path / "run", quiet=True,
+                 after=lambda p, d, model, s: keep.update(model=model))
+    assert s["finished"]
+    rows = list(csv.DictReader(open(tmp_path / "run" / "energy.csv")))
+    work = float(rows[-1]["external_work"])
+    plastic = float(rows[-1]["damage"])
+    assert s["energy"]["max_total_energy_error"] < 2e-4 * work
+    assert plastic > 0.9 * work
+    zone = keep["model"].zones[0].physics
+    ep = zone.state[:, J.PLASTIC]
+    assert 0.04 < ep.min() and ep.max() < 0.1
+    # the plastic work of the column is the points' own: sum wV w_p
+    assert zone.damage_dissipation() == pytest.approx(plastic, rel=1e-12)
+    # the field: the element means of eps_p, frame by frame (one point per element here)
+    bar = read_fields(tmp_path / "run").blocks["bar"]
+    assert bar.centers["plastic_strain"] == "cell"
+    np.testing.assert_array_equal(bar.variables["plastic_strain"][-1], ep)
