@@ -103,7 +103,10 @@ def test_every_zone_physics_answers_the_interface_with_the_documented_shapes(kin
     stress, damage = z.field("stress"), z.field("damage")
     assert stress[0] == where and stress[1].shape == (m, 6) and stress[1].dtype == np.float64
     assert damage[0] == where and damage[1].shape == (m,) and damage[1].dtype == np.float64
-    assert z.field("temperature") is None
+    assert z.field("no_such_field") is None
+    if kind != "rigid":  # a material history field: zeros where the material has none
+        plastic = z.field("plastic_strain")
+        assert plastic[0] == where and plastic[1].shape == (m,) and not plastic[1].any()
     sizes = z.sizes()
     assert sizes and all(isinstance(k, str) and type(c) is int and c > 0 for k, c in sizes.items())
 
