@@ -142,13 +142,14 @@ def thermal_factor(heating, p):
 
 @njit(cache=True, inline="always")
 def flow_stress(ep, d, h, theta_t, p):
-    """(sigma_y, d sigma_y / d d) at plastic strain ``ep``, step increment ``d`` over the step
-    ``h`` (the rate d / h; h = 0: no rate term) and thermal factor ``theta_t`` (Pa, Pa)."""
+    """(sigma_y, d sigma_y / d d, r) at plastic strain ``ep``, step increment ``d`` over the step
+    ``h`` (the rate d / h; h = 0: no rate term) and thermal factor ``theta_t`` (Pa, Pa, -), r the
+    rate factor 1 + C ln rate*."""
     kind = p[2]
     y0 = p[3]
     b = p[4]
     if kind < 0.5:  # linear
-        return y0 + b * ep, b
+        return y0 + b * ep, b, 1.0
     n = p[5]
     hard = y0
     dhard = 0.0
@@ -166,7 +167,7 @@ def flow_stress(ep, d, h, theta_t, p):
         if z > 1.0:
             r = 1.0 + c * math.log(z)
             dr = c / d
-    return hard * r * theta_t, (dhard * r + hard * dr) * theta_t
+    return hard * r * theta_t, (dhard * r + hard * dr) * theta_t, r
 
 
 @njit(cache=True, inline="always")
@@ -178,25 +179,26 @@ def plastic_increment(q_tr, ep0, h, theta_t, mu, p):
     method safeguarded by bisection on the bracket. With the rate term the bracket is first cut
     at the rate d_k = h rate_ref where it starts; above it the iteration runs in ln d, where the
     rate term is linear (in d it needs one step per factor of a few: the root of a small overshoot
-    lies many decades above d_k)."""
-    s0, ds0 = flow_stress(ep0, 0.0, h, theta_t, p)
+    lies many decades above d_k). Returns (d, r), r the rate factor at d."""
+    s0, ds0, _ = flow_stress(ep0, 0.0, h, theta_t, p)
     if p[2] < 0.5:
-        return (q_tr - s0) / (3.0 * mu + ds0)
+        return (q_tr - s0) / (3.0 * mu + ds0), 1.0
     lo = 0.0
     hi = (q_tr - s0) / (3.0 * mu)
     logarithmic = False
     if p[6] != 0.0 and h > 0.0:
         xk = h * p[8]
         if xk < hi:
-            s, _ = flow_stress(ep0 + xk, xk, h, theta_t, p)
+            s, _, _ = flow_stress(ep0 + xk, xk, h, theta_t, p)
             if q_tr - 3.0 * mu * xk - s > 0.0:
                 lo = xk
                 logarithmic = True
             else:
                 hi = xk
     x = hi
+    r = 1.0
     for _ in range(NEWTON_ITERATIONS):
-        s, ds = flow_stress(ep0 + x, x, h, theta_t, p)
+        s, ds, r = flow_stress(ep0 + x, x, h, theta_t, p)
         g = q_tr - 3.0 * mu * x - s
         if g > 0.0:
             lo = x
@@ -211,7 +213,7 @@ def plastic_increment(q_tr, ep0, h, theta_t, mu, p):
         if not (lo < xn < hi):
             xn = 0.5 * (lo + hi)
         x = xn
-    return x
+    return x, r
 
 
 # ----------------------------------------------------------------------------- matrix functions
@@ -350,14 +352,14 @@ def j2_point(F, p, st, dt, P):
 
     theta_t = thermal_factor(heat0, p)
     q_tr = 2.0 * mu * math.sqrt(1.5 * xx)
-    s_y, _ = flow_stress(ep0, 0.0, h, theta_t, p)
+    s_y, _, _ = flow_stress(ep0, 0.0, h, theta_t, p)
     beta = 1.0
     dep = 0.0
     if q_tr > s_y * (1.0 + RETURN_TOLERANCE):
-        dep = plastic_increment(q_tr, ep0, h, theta_t, mu, p)
+        dep, r = plastic_increment(q_tr, ep0, h, theta_t, mu, p)
         dep = min(max(dep, 0.0), q_tr / (3.0 * mu))
         beta = 1.0 - 3.0 * mu * dep / q_tr
-        s_old, _ = flow_stress(ep0, dep, h, theta_t, p)  # at the step's rate: the trapezoid
+        s_old = s_y * r  # sigma_y(ep0) at the step's rate (and temperature): the trapezoid's start
         s_y = q_tr - 3.0 * mu * dep  # on the surface
         dw = 0.5 * (s_old + s_y) * dep
         w += dw / jr

@@ -337,3 +337,28 @@ def test_an_fe_bar_pulled_past_yield_closes_its_energy_balance_with_the_plastic_
     bar = read_fields(tmp_path / "run").blocks["bar"]
     assert bar.centers["plastic_strain"] == "cell"
     np.testing.assert_array_equal(bar.variables["plastic_strain"][-1], ep)
+
+
+def test_a_reference_update_carries_the_plastic_state_over(tmp_path):
+    """After the SPH reference update to the configuration of F (history pushed forward, the
+    reference volume det F times the old), the point at F' = I (dt = 0) has the same Kirchhoff
+    stress, and the next step measured from the new reference, dF, gives the stress, eps_p and
+    plastic work of dF F measured from the old one."""
+    m = material_of(JC, tmp_path)
+    F, st = yielded_point(m, seed=7)
+    dF = (np.eye(3) + 0.01 * np.array([[1.0, 0.2, 0], [0.1, -0.4, 0], [0, 0.3, -0.5]]))[None]
+    old = st.copy()
+    P_old, psi_old = call(m, dF @ F, old)
+    new = st.copy()
+    J_ref = np.linalg.det(F[0])
+    m.reference_update(F.copy(), np.array([J_ref]), new, np.zeros((1, 3, 3)))
+    P_eye, _ = call(m, np.eye(3)[None], new, dt=0.0)
+    P_here, _ = call(m, F, st.copy(), dt=0.0)
+    tau_here = kirchhoff(F, P_here)[0]
+    np.testing.assert_allclose(J_ref * P_eye[0], tau_here, rtol=0, atol=1e-9 * np.abs(tau_here).max())
+    P_new, psi_new = call(m, dF, new)
+    tau_old = kirchhoff(dF @ F, P_old)[0]
+    np.testing.assert_allclose(J_ref * kirchhoff(dF, P_new)[0], tau_old, rtol=0, atol=1e-9 * np.abs(tau_old).max())
+    assert new[0, J.PLASTIC] == pytest.approx(old[0, J.PLASTIC], rel=1e-10)
+    assert J_ref * new[0, J.DISSIPATION] == pytest.approx(old[0, J.DISSIPATION], rel=1e-10)
+    assert J_ref * psi_new[0] == pytest.approx(psi_old[0], rel=1e-9)
