@@ -1,7 +1,8 @@
 """A J2 run (arlequin/materials/j2.py) on 2 ranks gives the serial probes bit for bit: an FE bar of
 Johnson-Cook steel pulled past yield (adiabatic heating) and an SPH block of copper stretched until
-its particles fail by plastic strain and their bonds break (the fracture path). The material is
-pointwise: the zones' ``restricted`` methods cut its history with the points. 154 steps."""
+its particles fail by plastic strain and their bonds break (the fracture path), and an SPH block
+of the steel whose reference is updated every 20 steps (j2's ``reference_update``). The material
+is pointwise: the zones' ``restricted`` methods cut its history with the points. 185 steps."""
 
 from __future__ import annotations
 
@@ -22,17 +23,21 @@ parts:
   bar: {kind: fe, material: steel, mesh: {box: {min: [0, 0, 0], max: ["8 mm", "2 mm", "2 mm"], cells: [8, 2, 2]}}}
   block: {kind: sph, material: copper, spacing: 0.5 mm, fracture: {criterion: damage},
           region: {box: {min: [0, "4 mm", 0], max: ["4 mm", "6 mm", "2 mm"]}}}
+  updated: {kind: sph, material: steel, spacing: 0.5 mm, reference_update: {every: 20},
+            region: {box: {min: [0, "8 mm", 0], max: ["3 mm", "10 mm", "2 mm"]}}}
 constraints:
   - {symmetry: x, where: {plane: {x: 0}}, parts: [bar]}
   - {velocity: [30, null, null], where: {plane: {x: "8 mm"}}, parts: [bar], history: {ramp: 2 us}}
 initial:
   - {velocity: ["2e4 * (x - 0.002)", 0, 0], parts: [block]}
+  - {velocity: ["3e4 * (x - 0.0015)", 0, 0], parts: [updated]}
 time: {end: 15 us, safety: 0.9}
 output:
   fields: null
   probes:
     - {name: tip, point: ["6 mm", "1 mm", "1 mm"], part: bar, quantity: velocity, component: x}
     - {name: edge, point: ["3.75 mm", "4.75 mm", "0.75 mm"], part: block, quantity: velocity, component: x}
+    - {name: upd, point: ["2.75 mm", "9.25 mm", "1.25 mm"], part: updated, quantity: velocity, component: x}
     - {name: mid, point: ["2.25 mm", "5.25 mm", "1.25 mm"], part: block, quantity: displacement, component: x}
 """
 
