@@ -218,7 +218,7 @@ def j2_sections(md: list[str]) -> None:
            "accumulated plastic strain); in uniaxial stress the J2 return of the Hencky law at "
            "large strain is exactly this 1D law (coaxial, isochoric flow), at any step. "
            "τ11 = λ² S11 is the Kirchhoff stress.", "",
-           "| path | steps | dt (s) | max \|τ − closed form\| (Pa) | / σ_y | max \|ᾱ − closed form\| | ᾱ at the end | wall (s) |",
+           r"| path | steps | dt (s) | max \|τ − closed form\| (Pa) | / σ_y | max \|ᾱ − closed form\| | ᾱ at the end | wall (s) |",
            "|---|---|---|---|---|---|---|---|"]  # fmt: skip
     md.append(f"| 0 → 0.3 → 0.1 | {len(res.time) - 1} | {res.dt:.3g} | {err.max():.3g} | "
               f"{err.max() / CU_Y:.2e} | {np.abs(ep - ep_exact).max():.2e} | {ep[-1]:.5f} | {wall:.1f} |")

@@ -89,8 +89,8 @@ import numpy as np
 from numba import njit, prange
 from pydantic import model_validator
 
-from arlequin.deck.types import NonNegative, Positive, PositivePressure, Spec as _DeckSpec
-from arlequin.deck.types import Problems, fail, quantity
+from arlequin.deck.types import NonNegative, Positive, PositivePressure, Problems, fail, quantity
+from arlequin.deck.types import Spec as _DeckSpec
 from arlequin.materials.base import IsotropicSpec, Material
 from arlequin.materials.elastic import cofactor
 from arlequin.materials.mazars import sym3_eigenvalues
