@@ -175,7 +175,7 @@ class Coupling:
         ----------
         fe_X : (nn, 3) float64
             FE node reference positions (m).
-        fe_conn : (ne, 8) int
+        fe_conn : (ne, 8) int hexahedra or (ne, 4) tetrahedra
             Hexahedra, VTK node order (see arlequin/fe/hex8.py).
         overlap_elements : (k,) int
             Elements of V_g (ids into ``fe_conn``), no repeats.
@@ -214,7 +214,7 @@ class Coupling:
             fe_X, fe_conn, overlap_elements, sph_X, sph_h, sph_kernel,
             m_fe, m_sph, fixed_fe, fixed_sph, operator, length,
         )  # fmt: skip
-        conn_o = a.fe_conn[a.overlap].astype(np.int64)  # (k, 8)
+        conn_o = a.fe_conn[a.overlap].astype(np.int64)  # (k, nen)
         order, size, spacing = auto_gauss_order(a.fe_X, conn_o, a.sph_X, a.support)
         order = _checked_gauss_order(gauss_order, order)
         quad = overlap_quadrature(a.fe_X, conn_o, a.overlap, order)
@@ -417,7 +417,7 @@ class _Inputs(NamedTuple):
     """The arguments of :meth:`Coupling.build`, checked and converted."""
 
     fe_X: np.ndarray  # (nn, 3) float64, C order
-    fe_conn: np.ndarray  # (ne, 8) int
+    fe_conn: np.ndarray  # (ne, 8 | 4) int
     overlap: np.ndarray  # (k,) int64
     sph_X: np.ndarray  # (np, 3) float64, C order
     m_fe: np.ndarray  # (nn,) float64
@@ -443,7 +443,7 @@ def _checked_inputs(
     nn, npart = fe_X.shape[0], sph_X.shape[0]
     _check_shape("fe_X", fe_X, (nn, 3))
     _check_shape("sph_X", sph_X, (npart, 3))
-    _check_shape("fe_conn", fe_conn, (fe_conn.shape[0], 8))
+    _check_shape("fe_conn", fe_conn, (fe_conn.shape[0], 4 if fe_conn.ndim == 2 and fe_conn.shape[1] == 4 else 8))
     _check_shape("m_fe", m_fe, (nn,))
     _check_shape("m_sph", m_sph, (npart,))
     _check_shape("fixed_fe", fixed_fe, (nn, 3))

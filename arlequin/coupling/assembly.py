@@ -1,7 +1,8 @@
 """Set-up of the Arlequin coupling operators L_FE and L_SPH (METHOD.md §3, §4; run once).
 
 Quadrature: a tensor Gauss rule on each overlap hexahedron (isoparametric, reference
-configuration), order from :func:`auto_gauss_order` unless given. With P the quadrature of
+configuration), or the collapsed Gauss rule of :func:`arlequin.fe.tet4.gauss_rule` (order^3
+points) on each overlap tetrahedron, order from :func:`auto_gauss_order` unless given. With P the quadrature of
 "N_a times a field at the Gauss points", Q the FE and M the MLS interpolation at the Gauss
 points (coupling/mls.py), the ``l2`` form is
 
@@ -32,15 +33,16 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 
 from arlequin.coupling.mls import MLSError, mls_shape_functions
-from arlequin.fe.hex8 import gauss_rule, shape_functions, shape_gradients
+from arlequin.fe import hex8, tet4
 
 if TYPE_CHECKING:  # scipy is imported where an overlap or an MLS probe is built: a deck without one never imports it
     import scipy.sparse as sp
 
-#: the 12 edges of a hexahedron in VTK node order (for the element size)
-_HEX_EDGES = np.array(
-    [[0, 1], [1, 2], [2, 3], [3, 0], [4, 5], [5, 6], [6, 7], [7, 4], [0, 4], [1, 5], [2, 6], [3, 7]]
-)
+
+
+def element_shape(conn: np.ndarray):
+    """The reference element module of a connectivity (ne, 8) or (ne, 4): hex8 or tet4."""
+    return hex8 if conn.shape[1] == 8 else tet4
 
 
 class CouplingError(ValueError):
@@ -48,9 +50,10 @@ class CouplingError(ValueError):
 
 
 class OverlapQuadrature(NamedTuple):
-    """Gauss points of the k overlap hexahedra, ng per element, flattened element-major.
+    """Gauss points of the k overlap elements (nen = 8 or 4 nodes), ng per element, flattened
+    element-major.
 
-    N (ng, 8) and dN (ng, 8, 3) are the shape functions and their reference gradients at the
+    N (ng, nen) and dN (ng, nen, 3) are the shape functions and their reference gradients at the
     reference points, J (k, ng, 3, 3) the Jacobians dX_i/dxi_j, X (k*ng, 3) the points (m) and
     wdet (k*ng,) the weights w_g det J (m^3).
     """
@@ -68,13 +71,14 @@ def auto_gauss_order(
     """Gauss points per direction for the overlap (METHOD.md §3).
 
     n = max(2, ceil(element size / particle spacing)), with the element size the longest edge
-    of the overlap hexahedra and the particle spacing the median nearest-neighbour distance of
+    of the overlap elements and the particle spacing the median nearest-neighbour distance of
     the particles within ``support_radius`` of the overlap's bounding box.
 
     Returns (order, element_size, particle_spacing), lengths in m.
     """
-    Xe = fe_X[conn_overlap]  # (k, 8, 3)
-    edges = Xe[:, _HEX_EDGES[:, 1]] - Xe[:, _HEX_EDGES[:, 0]]
+    Xe = fe_X[conn_overlap]  # (k, nen, 3)
+    E = element_shape(conn_overlap).EDGES
+    edges = Xe[:, E[:, 1]] - Xe[:, E[:, 0]]
     size = float(np.sqrt(np.einsum("eqk,eqk->eq", edges, edges)).max())
     lo = Xe.reshape(-1, 3).min(axis=0) - support_radius
     hi = Xe.reshape(-1, 3).max(axis=0) + support_radius
@@ -97,14 +101,16 @@ def auto_gauss_order(
 def overlap_quadrature(
     fe_X: np.ndarray, conn_o: np.ndarray, overlap: np.ndarray, order: int
 ) -> OverlapQuadrature:
-    """Isoparametric Gauss points of the overlap hexahedra ``conn_o`` (k, 8), ``order`` per axis.
+    """Isoparametric Gauss points of the overlap elements ``conn_o`` (k, 8 | 4), ``order`` per
+    axis (hexahedra) or order^3 collapsed Gauss points (tetrahedra).
 
     Raises :class:`CouplingError` naming the element (id from ``overlap``) where det J <= 0.
     """
-    xi, wq = gauss_rule(order)
-    N = shape_functions(xi)  # (ng, 8)
-    dN = shape_gradients(xi)  # (ng, 8, 3)
-    Xe = fe_X[conn_o]  # (k, 8, 3)
+    shape = element_shape(conn_o)
+    xi, wq = shape.gauss_rule(order)
+    N = shape.shape_functions(xi)  # (ng, nen)
+    dN = shape.shape_gradients(xi)  # (ng, nen, 3)
+    Xe = fe_X[conn_o]  # (k, nen, 3)
     J = np.einsum("gak,eai->egik", dN, Xe)  # J_ik = dx_i / dxi_k
     detJ = np.linalg.det(J)  # (k, ng)
     bad = ~(detJ > 0.0)
@@ -169,21 +175,22 @@ def coupling_operators(
     import scipy.sparse as sp
 
     k, ng = quad.J.shape[0], quad.J.shape[1]
-    row_of = np.searchsorted(fe_nodes, conn_o)  # (k, 8)
+    nen = conn_o.shape[1]
+    row_of = np.searchsorted(fe_nodes, conn_o)  # (k, nen)
     gp = np.arange(k * ng, dtype=np.int64)
     # P[a, g] = w_g detJ_g N_a(xi_g): the quadrature of "N_a times a field at Gauss points".
     P = sp.csr_matrix(
         (
             (quad.wdet.reshape(k, ng)[:, :, None] * quad.N[None, :, :]).ravel(),
-            (np.broadcast_to(row_of[:, None, :], (k, ng, 8)).ravel(), np.repeat(gp, 8)),
+            (np.broadcast_to(row_of[:, None, :], (k, ng, nen)).ravel(), np.repeat(gp, nen)),
         ),
         shape=(fe_nodes.shape[0], k * ng),
     )
     # Q[g, b] = N_b(xi_g): FE interpolation at the Gauss points.
     Q = sp.csr_matrix(
         (
-            np.broadcast_to(quad.N[None, :, :], (k, ng, 8)).ravel(),
-            (np.repeat(gp, 8), np.broadcast_to(conn_o[:, None, :], (k, ng, 8)).ravel()),
+            np.broadcast_to(quad.N[None, :, :], (k, ng, nen)).ravel(),
+            (np.repeat(gp, nen), np.broadcast_to(conn_o[:, None, :], (k, ng, nen)).ravel()),
         ),
         shape=(k * ng, nn),
     )
@@ -211,11 +218,12 @@ def _h1_operators(P, Q, M, dM, quad, row_of, conn_o, ell, nn):
 
     dN, J, wdet = quad.dN, quad.J, quad.wdet
     k, ng = J.shape[0], J.shape[1]
-    dNdX = np.einsum("gak,egki->egai", dN, np.linalg.inv(J))  # (k, ng, 8, 3), 1/m
+    nen = conn_o.shape[1]
+    dNdX = np.einsum("gak,egki->egai", dN, np.linalg.inv(J))  # (k, ng, nen, 3), 1/m
     gp = np.arange(k * ng, dtype=np.int64)
-    rows = np.broadcast_to(row_of[:, None, :], (k, ng, 8)).ravel()
-    cols_g = np.repeat(gp, 8)
-    cols_n = np.broadcast_to(conn_o[:, None, :], (k, ng, 8)).ravel()
+    rows = np.broadcast_to(row_of[:, None, :], (k, ng, nen)).ravel()
+    cols_g = np.repeat(gp, nen)
+    cols_n = np.broadcast_to(conn_o[:, None, :], (k, ng, nen)).ravel()
     L_fe = P @ Q
     L_sph = P @ M
     for c in range(3):

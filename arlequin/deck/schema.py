@@ -702,7 +702,8 @@ class BoxMeshSpec(BoxSpec):
 
 class MeshSpec(Spec):
     """An FE mesh: exactly one of ``box`` (generated) or ``file`` (read by meshio; ``scale``
-    multiplies its coordinates, e.g. 0.001 for a mesh written in mm).
+    multiplies its coordinates, e.g. 0.001 for a mesh written in mm; ``volume``: only the cells
+    of this Gmsh physical volume make the part).
 
     ``without`` (only with ``box``): Regions whose holes the box has: the elements whose centroid
     lies in any of them are removed, with the nodes no other element uses (a slab's FE zone
@@ -712,6 +713,7 @@ class MeshSpec(Spec):
     box: BoxMeshSpec | None = None
     file: FilePath | None = None
     scale: Positive = 1.0
+    volume: Name | None = None
     without: tuple[RegionSpec, ...] = ()
 
     @property
@@ -725,6 +727,8 @@ class MeshSpec(Spec):
         kind = _exactly_one(self, ("box", "file"), problems)
         if kind == "box" and "scale" in self.model_fields_set:
             problems.add("scale", "only with file")
+        if kind == "box" and self.volume is not None:
+            problems.add("volume", "only with file (a physical volume of the mesh file)")
         if kind == "file" and self.without:
             problems.add("without", "only with box (cut the hole in the mesh file itself)")
         problems.raise_any()
@@ -732,12 +736,14 @@ class MeshSpec(Spec):
 
 
 class FEPartSpec(Spec):
-    """A finite-element zone of hexahedra."""
+    """A finite-element zone of hexahedra (``hex8_reduced``, ``hex8_full``) or tetrahedra
+    (``tet4``: a box mesh is split into 6 tetrahedra per cell, a mesh file must hold tetra
+    cells); the formulations are arlequin.fe.zone.ELEMENT_TYPES."""
 
     kind: Literal["fe"]
     material: Name
     mesh: MeshSpec
-    element: choice("hex8_reduced", "hex8_full") = "hex8_reduced"
+    element: choice("hex8_reduced", "hex8_full", "tet4") = "hex8_reduced"
     hourglass: Coefficient = 0.05
 
 

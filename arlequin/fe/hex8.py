@@ -27,6 +27,12 @@ NODE_SIGNS = np.array(
     dtype=np.float64,
 )
 
+#: the 12 edges, local node pairs.
+EDGES = np.array(
+    [[0, 1], [1, 2], [2, 3], [3, 0], [4, 5], [5, 6], [6, 7], [7, 4], [0, 4], [1, 5], [2, 6], [3, 7]],
+    dtype=np.int64,
+)
+
 
 def shape_functions(xi: np.ndarray) -> np.ndarray:
     """N_a at reference points ``xi`` (m, 3) -> (m, 8)."""

@@ -4,13 +4,27 @@ Conventions
 -----------
 X    : (n_nodes, 3) float64, reference nodal coordinates (m).
 conn : (n_elements, 8) int32, node indices of each hexahedron in VTK / Gmsh / Abaqus C3D8 order
-       (see :mod:`arlequin.fe.hex8`), with a positive Jacobian (right-handed element).
+       (see :mod:`arlequin.fe.hex8`), with a positive Jacobian (right-handed element); or
+       (n_elements, 4) int32 for 4-node tetrahedra (VTK / Gmsh order, :mod:`arlequin.fe.tet4`),
+       positive volume.
 
 Importing a file (:func:`read_mesh`) follows these rules, all of them checked before anything else
 sees the mesh:
 
-* Only 8-node hexahedra make elements. Any other volume cell (tetra, wedge, pyramid, 20- or
-  27-node hexahedra, ...) raises :class:`MeshError` naming the cell types and their counts.
+* One cell type makes elements: 8-node hexahedra (``cell="hexahedron"``) or 4-node tetrahedra
+  (``cell="tetra"``). Any other volume cell (the other of the two: a mixed mesh; wedge, pyramid,
+  10-node tetra, 20- or 27-node hexahedra, ...) raises :class:`MeshError` naming the cell types
+  and their counts.
+* ``volume`` (a Gmsh physical volume's name) keeps only the volume cells of that physical group;
+  the other cells and the nodes only they use are dropped, and the lower-dimensional cells are
+  then kept as tags only where all their nodes remain. A name that is not a physical volume of
+  the file raises :class:`MeshError` listing the physical groups it has.
+* Tetrahedra: if every tetrahedron has a negative volume (a mirrored mesh) all are reoriented
+  (local nodes 1 <-> 2); a file with some negative and some positive volumes has inverted
+  elements, and a volume below 1e-12 of the cube of the element's longest edge is degenerate:
+  both raise :class:`MeshError` listing the element ids (0-based, in the file's order of tetra
+  cells). Two tetrahedra sharing a face and lying on the same side of it (a folded mesh whose
+  every volume is positive) are inverted too.
 * Lower-dimensional cells (quad, triangle, line, vertex and their higher-order variants) are
   accepted only as boundary tags: they create no element; their nodes become node sets when they
   carry a Gmsh physical group. If they use a node that belongs to no hexahedron they are not
@@ -168,8 +182,9 @@ def orient_hexahedra(X: np.ndarray, conn: np.ndarray) -> tuple[np.ndarray, int]:
     return conn, int(np.count_nonzero(flip))
 
 
-def read_mesh(path, scale: float = 1.0) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
-    """Read a hexahedral mesh with meshio (Gmsh .msh, Abaqus .inp, .vtu, ...).
+def read_mesh(path, scale: float = 1.0, cell: str = "hexahedron",
+              volume: str | None = None) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+    """Read a hexahedral or tetrahedral mesh with meshio (Gmsh .msh 2 / 4, Abaqus .inp, .vtu, ...).
 
     Parameters
     ----------
@@ -177,23 +192,44 @@ def read_mesh(path, scale: float = 1.0) -> tuple[np.ndarray, np.ndarray, dict[st
         Any file meshio reads.
     scale : float
         Factor applied to the coordinates to get metres (1e-3 for a mesh drawn in mm).
+    cell : "hexahedron" | "tetra"
+        The volume cells that make elements.
+    volume : str or None
+        A Gmsh physical volume: only its cells make elements (None: every volume cell).
 
     Returns
     -------
     X : (n_nodes, 3) float64, m.
-    conn : (n_elements, 8) int32, VTK order, positive Jacobian (see module docstring).
+    conn : (n_elements, 8 | 4) int32, VTK order, positive Jacobian (see module docstring).
     node_sets : dict name -> sorted unique int32 node indices.
 
     Raises
     ------
     MeshError
-        Non-hexahedral volume cells, no hexahedra, boundary cells off the hexahedra, or
-        folded elements. The message names what was found.
+        Other volume cells, no cell of the type, boundary cells off the elements, folded,
+        inverted or degenerate elements, an unknown physical volume. The message names what
+        was found.
     """
     m = _read_meshio(path)
-    conn, used = _hexahedra(m, path)
+    conn, used = _volume_cells(m, path, cell, volume)
     X, conn, new_id = _compact_and_orient(m, path, conn, used, scale)
     return X, conn, _node_sets(m, new_id)
+
+
+def physical_groups(m) -> dict[str, tuple[int, int]]:
+    """Gmsh physical groups of the meshio Mesh ``m``: name -> (tag, dimension); {} if none."""
+    out = {}
+    for name, tag_dim in (m.field_data or {}).items():
+        tag_dim = np.asarray(tag_dim).ravel()
+        if tag_dim.size >= 2:
+            out[str(name)] = (int(tag_dim[0]), int(tag_dim[1]))
+    return out
+
+
+def _group_list(groups: dict[str, tuple[int, int]]) -> str:
+    """"name (volume), name (surface), ..." of the physical groups, or "none"."""
+    kinds = {0: "point", 1: "curve", 2: "surface", 3: "volume"}
+    return ", ".join(f"{n} ({kinds.get(d, d)})" for n, (_, d) in sorted(groups.items())) or "none"
 
 
 def _read_meshio(path):
@@ -208,38 +244,62 @@ def _read_meshio(path):
         raise MeshError(f"cannot read mesh file {path}: {exc}") from exc
 
 
-def _hexahedra(m, path) -> tuple[np.ndarray, np.ndarray]:
-    """(conn (n_elements, 8) int64 in the file's numbering, used (n_points,) bool: nodes of a
-    hexahedron) of the meshio Mesh ``m``. MeshError on other volume cells, no hexahedra, or
-    boundary cells with nodes off the hexahedra."""
+#: what each element cell type is called in messages
+_CELL_WORDS = {"hexahedron": ("8-node hexahedra", "hexahedron"), "tetra": ("4-node tetrahedra", "tetrahedron")}
+
+
+def _volume_cells(m, path, cell: str, volume: str | None) -> tuple[np.ndarray, np.ndarray]:
+    """(conn (n_elements, nen) int64 in the file's numbering, used (n_points,) bool: nodes of an
+    element) of the meshio Mesh ``m``: its ``cell`` cells (of physical volume ``volume`` if
+    given). MeshError on other volume cells, no cell of the type, an unknown physical volume,
+    or (without ``volume``) boundary cells with nodes off the elements."""
+    many, one = _CELL_WORDS[cell]
+    tag = None
+    phys = (m.cell_data or {}).get("gmsh:physical")
+    if volume is not None:
+        groups = physical_groups(m)
+        if volume not in groups or groups[volume][1] != 3 or phys is None:
+            raise MeshError(f"{path}: {volume!r} is not a physical volume of this mesh; its physical "
+                            f"groups are: {_group_list(groups)}")
+        tag = groups[volume][0]
     # -- classify cell blocks
-    hex_blocks, boundary_blocks, other = [], [], {}
+    blocks, boundary_blocks, other = [], [], {}
     for ib, block in enumerate(m.cells):
-        if block.type == "hexahedron":
-            hex_blocks.append(ib)
-        elif block.type in _BOUNDARY_TYPES:
+        if block.type in _BOUNDARY_TYPES:
             boundary_blocks.append(ib)
+            continue
+        rows = np.arange(len(block.data))
+        if tag is not None:
+            rows = rows[np.asarray(phys[ib]) == tag]
+        if not rows.size:
+            continue
+        if block.type == cell:
+            blocks.append((ib, rows))
         else:
-            other[block.type] = other.get(block.type, 0) + len(block.data)
+            other[block.type] = other.get(block.type, 0) + rows.size
     if other:
         found = ", ".join(f"{n} {t}" for t, n in sorted(other.items()))
+        hint = {"hexahedron": "element: tet4 takes a tetrahedral mesh", "tetra": "element: hex8_reduced "
+                "or hex8_full take a hexahedral mesh"}[cell]
+        mixed = " (a zone of mixed hexahedra and tetrahedra is not supported yet: make two parts)" \
+            if {"hexahedron", "tetra"} <= set(other) | {cell} else ""
         raise MeshError(
-            f"{path}: only 8-node hexahedra are supported in an FE zone, found {found}; "
-            "remesh with hexahedra (or model that region with SPH)"
+            f"{path}: only {many} are supported in this FE zone, found {found}{mixed}; {hint}, or "
+            "remesh (or model that region with SPH)"
         )
-    if not hex_blocks:
-        raise MeshError(f"{path}: no hexahedron cells found")
+    if not blocks:
+        raise MeshError(f"{path}: no {cell} cells found" + (f" in physical volume {volume!r}" if tag else ""))
 
-    conn = np.concatenate([np.asarray(m.cells[ib].data, dtype=np.int64) for ib in hex_blocks])
+    conn = np.concatenate([np.asarray(m.cells[ib].data, dtype=np.int64)[rows] for ib, rows in blocks])
     n_all = len(m.points)
     used = np.zeros(n_all, dtype=bool)
     used[conn.ravel()] = True
-    for ib in boundary_blocks:
+    for ib in boundary_blocks if tag is None else ():
         nodes = np.asarray(m.cells[ib].data, dtype=np.int64).ravel()
         if nodes.size and not np.all(used[nodes]):
             raise MeshError(
-                f"{path}: {m.cells[ib].type} cells use nodes that belong to no hexahedron; "
-                "lower-dimensional cells are accepted only as boundary tags of the hexahedra"
+                f"{path}: {m.cells[ib].type} cells use nodes that belong to no {one}; "
+                f"lower-dimensional cells are accepted only as boundary tags of the {many}"
             )
     return conn, used
 
@@ -255,8 +315,77 @@ def _compact_and_orient(m, path, conn, used, scale) -> tuple[np.ndarray, np.ndar
     if X.shape[1] != 3:
         raise MeshError(f"{path}: mesh points must be 3D")
     conn = new_id[conn].astype(np.int32)
-    conn, _ = orient_hexahedra(X, conn)
+    conn = orient_hexahedra(X, conn)[0] if conn.shape[1] == 8 else orient_tetrahedra(X, conn)
     return X, conn, new_id
+
+
+#: a tetrahedron is degenerate when 6 V <= this times the cube of its longest edge
+DEGENERATE_TET = 1e-12
+
+
+def orient_tetrahedra(X: np.ndarray, conn: np.ndarray) -> np.ndarray:
+    """``conn`` (ne, 4) right-handed, after checks; MeshError listing the element ids (0-based)
+    of the degenerate (6 V <= DEGENERATE_TET L_max^3) and the inverted elements.
+
+    All volumes negative (a mirrored mesh): every element reoriented (local nodes 1 <-> 2).
+    Some negative and some positive: the negative ones are inverted. Two elements that share a
+    face and lie on the same side of it (their opposite nodes on the same side of its plane)
+    overlap: a folded mesh, both are named. A face shared by more than two elements is not a
+    volume mesh either.
+    """
+    from arlequin.fe.tet4 import EDGES, signed_volumes
+
+    conn = np.array(conn, dtype=np.int32, copy=True)
+    x = X[conn]
+    lmax = np.max(np.linalg.norm(x[:, EDGES[:, 1]] - x[:, EDGES[:, 0]], axis=2), axis=1)
+    vol6 = 6.0 * signed_volumes(X, conn)
+    degenerate = np.flatnonzero(~(np.abs(vol6) > DEGENERATE_TET * lmax**3))
+    if degenerate.size:
+        raise MeshError(f"{degenerate.size} tetrahedra are degenerate (volume about zero), elements "
+                        f"(0-based): {degenerate[:20].tolist()}")
+    negative = vol6 < 0.0
+    if negative.all():
+        conn[:, [1, 2]] = conn[:, [2, 1]]
+    elif negative.any():
+        bad = np.flatnonzero(negative)
+        raise MeshError(f"{bad.size} of {conn.shape[0]} tetrahedra are inverted (negative volume), "
+                        f"elements (0-based): {bad[:20].tolist()}")
+    folded = _folded_tetrahedra(X, conn)
+    if folded.size:
+        raise MeshError(f"{folded.size} tetrahedra overlap a neighbour across a shared face "
+                        f"(inverted: the mesh folds), elements (0-based): {folded[:20].tolist()}")
+    return conn
+
+
+def _folded_tetrahedra(X: np.ndarray, conn: np.ndarray) -> np.ndarray:
+    """Sorted ids of right-handed tetrahedra that share a face with another and lie on the same
+    side of it, or that share a face with two or more others."""
+    from arlequin.fe.tet4 import FACES
+
+    ne = conn.shape[0]
+    faces = conn[:, FACES].reshape(-1, 3).astype(np.int64)  # (4 ne, 3), outward from each element
+    opposite = conn[:, [3, 2, 0, 1]].reshape(-1).astype(np.int64)  # the node off each face
+    key = np.sort(faces, axis=1)
+    order = np.lexsort((key[:, 2], key[:, 1], key[:, 0]))
+    k = key[order]
+    same = np.all(k[1:] == k[:-1], axis=1)
+    bad = []
+    triple = same[1:] & same[:-1]  # three or more elements on one face
+    if triple.any():
+        i = np.flatnonzero(triple)
+        bad.append(order[np.concatenate([i, i + 1, i + 2])] // 4)
+    i = np.flatnonzero(same)
+    a, b = order[i], order[i + 1]
+    f = faces[a]
+    p0, p1, p2 = X[f[:, 0]], X[f[:, 1]], X[f[:, 2]]
+    n = np.cross(p1 - p0, p2 - p0)
+    sa = np.einsum("ij,ij->i", n, X[opposite[a]] - p0)
+    sb = np.einsum("ij,ij->i", n, X[opposite[b]] - p0)
+    fold = (sa > 0.0) == (sb > 0.0)
+    bad.append(a[fold] // 4)
+    bad.append(b[fold] // 4)
+    out = np.unique(np.concatenate(bad)) if bad else np.zeros(0, dtype=np.int64)
+    return out[out < ne]
 
 
 def _mapped(new_id: np.ndarray, old_nodes) -> np.ndarray:
@@ -292,7 +421,8 @@ def _physical_sets(m, new_id: np.ndarray, node_sets: dict[str, np.ndarray]) -> N
     ``field_data``) not already in ``node_sets`` to it."""
     phys = (m.cell_data or {}).get("gmsh:physical")
     if phys is not None:
-        dim_of = {"vertex": 0, "hexahedron": 3}
+        dim_of = {"vertex": 0, **{t: 3 for t in ("hexahedron", "tetra", "tetra10", "wedge", "pyramid",
+                                                 "hexahedron20", "hexahedron27")}}
         for name, tag_dim in (m.field_data or {}).items():
             tag_dim = np.asarray(tag_dim).ravel()
             if tag_dim.size < 2 or str(name) in node_sets:

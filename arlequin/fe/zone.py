@@ -17,12 +17,38 @@ from dataclasses import dataclass
 import numpy as np
 
 from arlequin.fe import kernels as K
+from arlequin.fe import tet4
+from arlequin.fe import tet_kernels as T
 from arlequin.fe.hex8 import gauss_rule, shape_functions
 from arlequin.fe.mesh import MeshError, corner_jacobians, node_element_csr
 from arlequin.materials.base import Material
 from arlequin.model.zone import copy_into
 
-ELEMENTS = ("hex8_reduced", "hex8_full")
+
+@dataclass(frozen=True)
+class ElementType:
+    """One element formulation of an FE zone, by its deck name (``parts.<fe>.element``).
+
+    cell : the meshio / VTK cell type of its connectivity ("hexahedron" | "tetra").
+    nodes : nodes per element.  points : material points per element (the rows of F per element).
+    layers : element rings around a node that its force reads (1: its own elements; the
+        nodally averaged tet reads 3), for the decomposition's ghost elements.
+    """
+
+    cell: str
+    nodes: int
+    points: int
+    layers: int
+
+
+#: the element formulations by deck name (adding one: its kernels, one line here, its branch in
+#: FEZone's reference data and force evaluation)
+ELEMENT_TYPES: dict[str, ElementType] = {
+    "hex8_reduced": ElementType("hexahedron", 8, 1, 1),
+    "hex8_full": ElementType("hexahedron", 8, 8, 1),
+    "tet4": ElementType("tetra", 4, 1, 3),
+}
+ELEMENTS = tuple(ELEMENT_TYPES)
 
 #: Zones with fewer elements run the serial drivers (same results, no thread wake-ups).
 PARALLEL_MIN_ELEMENTS = 2048
@@ -30,30 +56,41 @@ PARALLEL_MIN_ELEMENTS = 2048
 
 @dataclass(eq=False, repr=False)
 class FEZone:
-    """Finite-element zone of 8-node hexahedra (total Lagrangian).
+    """Finite-element zone of 8-node hexahedra or 4-node tetrahedra (total Lagrangian).
 
-    Attributes (nn nodes, ne elements, nq = 1 (hex8_reduced) or 8 (hex8_full) points/element)
+    Attributes (nn nodes, ne elements, nen = 8 or 4 nodes/element, nq = 1 (hex8_reduced, tet4)
+    or 8 (hex8_full) points/element)
     ----------
     X : (nn, 3) float64, m            reference coordinates.
-    conn : (ne, 8) int32              connectivity, VTK order, positive Jacobian.
-    element : str                     'hex8_reduced' or 'hex8_full'.
+    conn : (ne, nen) int32            connectivity, VTK order, positive Jacobian.
+    element : str                     a key of :data:`ELEMENT_TYPES`.
     material : Material               the zone's material (one per zone).
     elem_weight : (ne,) float64       Arlequin weight alpha_e (1 outside overlaps).
     hourglass : float                 FB hourglass coefficient c_hg (hex8_reduced only).
     parallel : bool                   prange drivers (True) or serial ones (bit-identical).
-    grad : (ne, nq, 8, 3) float64     dN_a/dX at the points, 1/m (uniform gradient for nq = 1).
+    grad : (ne, nq, nen, 3) float64   dN_a/dX at the points, 1/m (uniform gradient for nq = 1).
     wV : (ne, nq) float64, m^3        alpha_e * reference volume of each point.
     element_volumes : (ne,) float64   reference volumes V_e (unweighted), m^3.
-    char_length : (ne,) float64, m    L_e = V_e / A_max (largest face area).
-    hg_c : (ne, 4, 3) float64, m      FB hourglass data sum_a Gamma_ka X_a (zeros for full).
-    hg_kappa : (ne,) float64, N/m     hourglass stiffness, alpha_e included (zeros for full).
+    char_length : (ne,) float64, m    L_e = V_e / A_max (hexahedra; largest face area), 3 V_e /
+                                      A_max (tetrahedra: the smallest altitude).
+    hg_c : (ne, 4, 3) float64, m      FB hourglass data sum_a Gamma_ka X_a (zeros for full;
+                                      (ne, 0, 3) for tet4).
+    hg_kappa : (ne,) float64, N/m     hourglass stiffness, alpha_e included (zeros if none).
     node_ptr, node_slot : int64       node -> element-slot CSR (mesh.node_element_csr).
     F, P : (ne*nq, 3, 3) float64      deformation gradient and PK1 (Pa) of the last call.
     psi : (ne*nq,) float64, J/m^3     stored energy density of the last call.
     state : (ne*nq, n_state) float64  material history variables.
-    Q : (ne, 4, 3) float64, m         hourglass mode amplitudes of the last call.
-    detF : (ne,) float64              min det F over each element's points, last call.
-    fe : (ne, 8, 3) float64, N        element nodal forces of the last call.
+    Q : (ne, 4, 3) float64, m         hourglass mode amplitudes of the last call ((ne, 0, 3) tet4).
+    detF : (ne,) float64              min det F over each element's points, last call (tet4:
+                                      min of J_e and the averaged Jb_e).
+    fe : (ne, nen, 3) float64, N      element nodal forces of the last call.
+    node_volume : (nn,) float64, m^3  tet4 only (None otherwise): V_n = sum_{e ∋ n} V_e / 4.
+    tet_J, tet_Jb, tet_alpha, tet_q : (ne,) float64   tet4 step buffers (J_e, Jb_e, alpha_e, q_e
+                                      of :mod:`arlequin.fe.tet_kernels`), None otherwise.
+    tet_Jn, tet_pin : (nn,) float64   tet4 step buffers (J_n, pi_n in Pa), None otherwise.
+
+    For tet4, F holds the averaged deformation Fb_e = (Jb_e / J_e)^(1/3) F_e that the material
+    sees (P, psi and the stress field are the material's at Fb_e).
     """
 
     #: what one point of the zone is called in messages (zone interface)
@@ -88,6 +125,13 @@ class FEZone:
     #: elements owned by this process (the first rows; the others are the ghost elements of a
     #: decomposed run, :meth:`restricted`): the energies sum over them. None: every element
     n_owned: int | None = None
+    node_volume: np.ndarray | None = None
+    tet_J: np.ndarray | None = None
+    tet_Jb: np.ndarray | None = None
+    tet_alpha: np.ndarray | None = None
+    tet_q: np.ndarray | None = None
+    tet_Jn: np.ndarray | None = None
+    tet_pin: np.ndarray | None = None
 
     # ------------------------------------------------------------------------------------------
     @classmethod
@@ -105,8 +149,10 @@ class FEZone:
 
         Parameters
         ----------
-        X : (nn, 3) m.  conn : (ne, 8) VTK order (see :func:`arlequin.fe.mesh.orient_hexahedra`).
-        element : 'hex8_reduced' (one point + FB hourglass) or 'hex8_full' (2x2x2 Gauss).
+        X : (nn, 3) m.  conn : (ne, 8) or (ne, 4) VTK order (see
+            :func:`arlequin.fe.mesh.orient_hexahedra`, :func:`arlequin.fe.mesh.orient_tetrahedra`).
+        element : 'hex8_reduced' (one point + FB hourglass), 'hex8_full' (2x2x2 Gauss) or 'tet4'
+            (nodally averaged volume change, :mod:`arlequin.fe.tet_kernels`).
         material : Material.
         elem_weight : (ne,) alpha_e in (0, 1]; None means all ones.
         hourglass : c_hg >= 0, ignored by 'hex8_full'. Default kernels.DEFAULT_HOURGLASS.
@@ -121,6 +167,7 @@ class FEZone:
         ref = _reference_data(X, conn, element, material, alpha, hourglass)
         grad, wV, V, npts = ref["grad"], ref["wV"], ref["V"], ref["npts"]
         nn, ne = X.shape[0], conn.shape[0]
+        tet = ref["node_volume"] is not None
         zone = cls(
             X=X,
             conn=conn,
@@ -132,7 +179,7 @@ class FEZone:
             grad=grad,
             wV=wV,
             element_volumes=V,
-            char_length=K.characteristic_lengths(X, conn, V),
+            char_length=ref["char_length"],
             hg_c=ref["hg_c"],
             hg_kappa=ref["hg_kappa"],
             node_ptr=ref["ptr"],
@@ -141,13 +188,16 @@ class FEZone:
             P=np.zeros((npts, 3, 3)),
             psi=np.zeros(npts),
             state=np.ascontiguousarray(material.initial_state(npts), dtype=np.float64),
-            Q=np.zeros((ne, 4, 3)),
+            Q=np.zeros((ne, ref["hg_c"].shape[1], 3)),
             detF=np.ones(ne),
-            fe=np.zeros((ne, 8, 3)),
+            fe=np.zeros((ne, conn.shape[1], 3)),
             _centroids=ref["centroids"],
-            _lumped=K.lumped_masses(X, conn, material.density * alpha, nn),
+            _lumped=ref["lumped"],
             _b=grad[:, 0],
             _w1=wV[:, 0],
+            node_volume=ref["node_volume"],
+            **({f"tet_{k}": np.ones(ne) for k in ("J", "Jb", "alpha")} if tet else {}),
+            **({"tet_q": np.zeros(ne), "tet_Jn": np.ones(nn), "tet_pin": np.zeros(nn)} if tet else {}),
         )
         return zone
 
@@ -159,6 +209,16 @@ class FEZone:
     @property
     def n_elements(self) -> int:
         return self.conn.shape[0]
+
+    @property
+    def element_type(self) -> ElementType:
+        """The formulation's :class:`ElementType` (cell type, nodes, points, layers)."""
+        return ELEMENT_TYPES[self.element]
+
+    @property
+    def element_layers(self) -> int:
+        """Element rings around a node that its force reads (the decomposition keeps as many)."""
+        return self.element_type.layers
 
     @property
     def n_points(self) -> int:
@@ -188,6 +248,9 @@ class FEZone:
             raise ValueError("u and f_int must be (n_nodes, 3)")
         m = self.material
         par = self.parallel
+        if self.element == "tet4":
+            self._tet_forces(u, dt, f_int)
+            return
         if self.element == "hex8_reduced":
             deform = K.reduced_deformation if par else K.reduced_deformation_serial
             forces = K.reduced_forces if par else K.reduced_forces_serial
@@ -202,6 +265,21 @@ class FEZone:
             forces(self.P, self.grad, self.wV, self.fe)
         gather = K.gather_nodal if par else K.gather_nodal_serial
         gather(self.node_ptr, self.node_slot, self.fe, f_int)
+
+    def _tet_forces(self, u: np.ndarray, dt: float, f_int: np.ndarray) -> None:
+        """tet4: deformation and nodal J, F-bar, the material, forces (arlequin/fe/tet_kernels.py)."""
+        m = self.material
+        par = self.parallel
+        deform = T.deformation_volumes if par else T.deformation_volumes_serial
+        average = T.fbar if par else T.fbar_serial
+        forces = T.forces if par else T.forces_serial
+        V = self.element_volumes
+        deform(u, self.conn, self._b, self.node_ptr, self.node_slot, V, self.node_volume, self.F,
+               self.tet_J, self.detF, self.tet_Jn)
+        average(self.conn, self.tet_Jn, self.tet_J, self.F, self.tet_Jb, self.tet_alpha, self.detF)
+        m.stress(self.F, m.params, self.state, dt, self.P, self.psi)
+        forces(self.conn, self.P, self.F, self._b, V, self._w1, self.tet_Jb, self.tet_alpha,
+               self.node_ptr, self.node_slot, self.node_volume, self.tet_q, self.tet_pin, self.fe, f_int)
 
     def hourglass_forces(self, u: np.ndarray, out: np.ndarray) -> None:
         """The hourglass part alone of the resisting forces for displacements u, (nn, 3) N.
@@ -251,6 +329,10 @@ class FEZone:
     def stable_dt(self, u: np.ndarray | None = None, v: np.ndarray | None = None) -> float:
         """min_e L_e / c_d (s), L_e = V_e / A_max on the reference mesh, c_d = sqrt((lam+2mu)/rho).
 
+        Tetrahedra: L_e = 3 V_e / A_max, the element's smallest altitude (LS-DYNA's length of
+        the 4-node tetrahedron); the measured critical step 2 / omega_max of the tet4 zone is
+        1.2-1.3 x this estimate on a Kuhn mesh of cubes and about 2.7 x on a distorted one
+        (nu = 0.22 and 0.45, tests/unit/test_fe_tet4.py).
         The reference value: u and v do not enter. The element weight does not either (alpha
         scales stiffness and mass alike). With nu = 0 this is exactly the critical step
         2 / omega_max of a mesh of cubes (tested); with nu > 0 the 3D modes of a cube mesh are
@@ -296,13 +378,14 @@ class FEZone:
         elements (:attr:`n_owned`)."""
         nodes = np.ascontiguousarray(nodes, dtype=np.int64)
         elements = np.ascontiguousarray(elements, dtype=np.int64)
+        nen = self.conn.shape[1]
         local = np.full(self.n_nodes, -1, dtype=np.int64)
         local[nodes] = np.arange(nodes.shape[0])
         conn = local[self.conn[elements]].astype(np.int32)
         assert np.all(conn >= 0), "a kept element has a node that is not kept"
         ptr, slot = node_element_csr(conn, nodes.shape[0])
         # within each node, the slots in the order of the whole zone's elements (then corners)
-        key = elements[slot >> 3] * 8 + (slot & 7)
+        key = elements[slot // nen] * nen + (slot % nen)
         row = np.repeat(np.arange(nodes.shape[0]), np.diff(ptr))
         slot = slot[np.lexsort((key, row))]
         nq = self.wV.shape[1]
@@ -312,6 +395,11 @@ class FEZone:
         sliced = {name: np.ascontiguousarray(getattr(self, name)[elements])
                   for name in ("elem_weight", "element_volumes", "char_length", "hg_c", "hg_kappa",
                                "Q", "detF", "fe", "_centroids")}
+        if self.node_volume is not None:  # tet4: its nodal volumes are the whole zone's
+            sliced.update({name: np.ascontiguousarray(getattr(self, name)[elements])
+                           for name in ("tet_J", "tet_Jb", "tet_alpha", "tet_q")})
+            sliced.update({name: np.ascontiguousarray(getattr(self, name)[nodes])
+                           for name in ("node_volume", "tet_Jn", "tet_pin")})
         return dataclasses.replace(
             self, X=np.ascontiguousarray(self.X[nodes]), conn=conn, grad=grad, wV=wV,
             node_ptr=ptr, node_slot=np.ascontiguousarray(slot),
@@ -335,8 +423,9 @@ class FEZone:
         return inverted_message(e, det) if det <= 0.0 else None
 
     def field_mesh(self) -> tuple[str, np.ndarray]:
-        """("hexahedron", conn (ne, 8) int32): the fields are per element (zone interface)."""
-        return "hexahedron", self.conn
+        """(cell type, conn (ne, nen) int32): "hexahedron" or "tetra"; the fields are per
+        element (zone interface)."""
+        return self.element_type.cell, self.conn
 
     def field(self, name: str) -> tuple[str, np.ndarray] | None:
         """("cell", (ne, 6) Cauchy stress, Pa) for "stress", ("cell", (ne,) zeros) for "damage"
@@ -370,23 +459,24 @@ class FEZone:
 
 
 def _checked_arguments(X, conn, element, elem_weight, hourglass):
-    """(X (nn, 3) float64, conn (ne, 8) int32, alpha (ne,) float64, hourglass float) of
+    """(X (nn, 3) float64, conn (ne, nen) int32, alpha (ne,) float64, hourglass float) of
     :meth:`FEZone.build`'s arguments, contiguous, after every check: shapes, node indices, nodes
     without an element, the element name, weights in (0, 1], c_hg >= 0 and positive corner
-    Jacobians. Raises ValueError / MeshError."""
+    Jacobians (hexahedra) or volumes (tetrahedra). Raises ValueError / MeshError."""
     X = np.ascontiguousarray(X, dtype=np.float64)
     conn = np.ascontiguousarray(conn, dtype=np.int32)
+    if element not in ELEMENT_TYPES:
+        raise ValueError(f"unknown element {element!r}, expected one of {ELEMENTS}")
+    nen = ELEMENT_TYPES[element].nodes
     if X.ndim != 2 or X.shape[1] != 3:
         raise ValueError(f"X must be (n_nodes, 3), got {X.shape}")
-    if conn.ndim != 2 or conn.shape[1] != 8 or conn.shape[0] == 0:
-        raise ValueError(f"conn must be (n_elements >= 1, 8), got {conn.shape}")
+    if conn.ndim != 2 or conn.shape[1] != nen or conn.shape[0] == 0:
+        raise ValueError(f"conn must be (n_elements >= 1, {nen}) for {element}, got {conn.shape}")
     nn, ne = X.shape[0], conn.shape[0]
     if conn.min() < 0 or conn.max() >= nn:
         raise MeshError("connectivity refers to nodes outside 0 .. n_nodes-1")
     if np.count_nonzero(np.bincount(conn.ravel(), minlength=nn)) != nn:
         raise MeshError("some nodes belong to no element (they would have no mass)")
-    if element not in ELEMENTS:
-        raise ValueError(f"unknown element {element!r}, expected one of {ELEMENTS}")
     if elem_weight is None:
         elem_weight = np.ones(ne)
     alpha = np.ascontiguousarray(elem_weight, dtype=np.float64).reshape(-1)
@@ -398,13 +488,14 @@ def _checked_arguments(X, conn, element, elem_weight, hourglass):
     if not hourglass >= 0.0:
         raise ValueError("hourglass coefficient must be >= 0")
 
-    detc = corner_jacobians(X, conn)
-    bad = np.flatnonzero(detc.min(axis=1) <= 0.0)
+    if nen == 4:
+        bad = np.flatnonzero(~(tet4.signed_volumes(X, conn) > 0.0))
+        what = "a non-positive volume (inverted or degenerate)"
+    else:
+        bad = np.flatnonzero(corner_jacobians(X, conn).min(axis=1) <= 0.0)
+        what = "a non-positive corner Jacobian (inverted, folded or degenerate)"
     if bad.size:
-        raise MeshError(
-            f"{bad.size} elements have a non-positive corner Jacobian (inverted, folded or "
-            f"degenerate), first (0-based): {bad[:10].tolist()}"
-        )
+        raise MeshError(f"{bad.size} elements have {what}, first (0-based): {bad[:10].tolist()}")
     return X, conn, alpha, hourglass
 
 
@@ -416,6 +507,8 @@ def _reference_data(X, conn, element, material, alpha, hourglass) -> dict:
     (c_hg alpha (lam + 2 mu) V b:b; zeros for 'hex8_full'), the node -> element CSR ``ptr``,
     ``slot``, ``npts`` = ne nq and the volume-weighted ``centroids`` (ne, 3) m."""
     nn, ne = X.shape[0], conn.shape[0]
+    if element == "tet4":
+        return _tet_reference_data(X, conn, material, alpha)
     lam, mu = material.lame
     grad_full, dV = K.full_integration_data(X, conn)
     V = dV.sum(axis=1)
@@ -439,7 +532,28 @@ def _reference_data(X, conn, element, material, alpha, hourglass) -> dict:
     Nq = shape_functions(xi)
     centroids = np.einsum("eq,qa,eai->ei", dV, Nq, X[conn]) / V[:, None]
     return {"grad": grad, "wV": wV, "V": V, "hg_c": hg_c, "hg_kappa": hg_kappa, "ptr": ptr,
-            "slot": slot, "npts": npts, "centroids": centroids}
+            "slot": slot, "npts": npts, "centroids": centroids,
+            "char_length": K.characteristic_lengths(X, conn, V),
+            "lumped": K.lumped_masses(X, conn, material.density * alpha, nn), "node_volume": None}
+
+
+def _tet_reference_data(X, conn, material, alpha) -> dict:
+    """:func:`_reference_data` of 'tet4': the constant gradients b (ne, 1, 4, 3), wV = alpha V,
+    no hourglass data ((ne, 0, 3)), the CSR (slot = 4 e + a), the centroids (mean of the
+    nodes), L_e = 3 V / A_max, the lumped masses rho alpha V / 4 per node (exact row sums of the
+    consistent mass) and the nodal volumes V_n = sum V_e / 4 (unweighted, m^3)."""
+    nn, ne = X.shape[0], conn.shape[0]
+    b, V = tet4.reference_gradients(X, conn)
+    ptr, slot = node_element_csr(conn, nn)
+    flat = np.asarray(conn).ravel()
+    # bincount accumulates in input order: deterministic
+    lumped = np.bincount(flat, weights=np.repeat(0.25 * material.density * alpha * V, 4), minlength=nn)
+    node_volume = np.bincount(flat, weights=np.repeat(0.25 * V, 4), minlength=nn)
+    return {"grad": np.ascontiguousarray(b[:, None]), "wV": np.ascontiguousarray((V * alpha)[:, None]),
+            "V": np.ascontiguousarray(V), "hg_c": np.zeros((ne, 0, 3)), "hg_kappa": np.zeros(ne),
+            "ptr": ptr, "slot": slot, "npts": ne, "centroids": X[conn].mean(axis=1),
+            "char_length": 3.0 * V / tet4.largest_face_areas(X, conn), "lumped": lumped,
+            "node_volume": node_volume}
 
 
 def inverted_message(element: int, det: float) -> str:

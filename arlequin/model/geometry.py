@@ -106,7 +106,7 @@ def _element_boxes(X, conn, tol, lo, hi):
         for d in range(3):
             a = X[conn[e, 0], d]
             b = a
-            for k in range(1, 8):
+            for k in range(1, conn.shape[1]):
                 v = X[conn[e, k], d]
                 a = min(a, v)
                 b = max(b, v)
@@ -253,6 +253,67 @@ def _locate(points, X, conn, lo, hi, g0, inv, dims, ptr, items, element, scratch
                     break
 
 
+@njit(cache=True)
+def _tet_coordinates(X, nodes, p, xi):
+    """Natural coordinates xi (3,) of p in the tetrahedron ``nodes``: the solution of
+    [x_1 - x_0, x_2 - x_0, x_3 - x_0] xi = p - x_0 by Cramer's rule; False when it is flat."""
+    x0 = X[nodes[0]]
+    a0 = X[nodes[1], 0] - x0[0]
+    a1 = X[nodes[1], 1] - x0[1]
+    a2 = X[nodes[1], 2] - x0[2]
+    b0 = X[nodes[2], 0] - x0[0]
+    b1 = X[nodes[2], 1] - x0[1]
+    b2 = X[nodes[2], 2] - x0[2]
+    c0 = X[nodes[3], 0] - x0[0]
+    c1 = X[nodes[3], 1] - x0[1]
+    c2 = X[nodes[3], 2] - x0[2]
+    r0 = p[0] - x0[0]
+    r1 = p[1] - x0[1]
+    r2 = p[2] - x0[2]
+    det = a0 * (b1 * c2 - b2 * c1) - b0 * (a1 * c2 - a2 * c1) + c0 * (a1 * b2 - a2 * b1)
+    if det == 0.0:
+        return False
+    xi[0] = (r0 * (b1 * c2 - b2 * c1) - b0 * (r1 * c2 - r2 * c1) + c0 * (r1 * b2 - r2 * b1)) / det
+    xi[1] = (a0 * (r1 * c2 - r2 * c1) - r0 * (a1 * c2 - a2 * c1) + c0 * (a1 * r2 - a2 * r1)) / det
+    xi[2] = (a0 * (b1 * r2 - b2 * r1) - b0 * (a1 * r2 - a2 * r1) + r0 * (a1 * b2 - a2 * b1)) / det
+    return True
+
+
+@njit(cache=True, parallel=True)
+def _locate_tets(points, X, conn, lo, hi, g0, inv, dims, ptr, items, element, scratch):
+    """:func:`_locate` for tetrahedra: the first element whose widened box holds the point and
+    whose natural coordinates are all >= -_XI_TOL with sum <= 1 + _XI_TOL."""
+    m = points.shape[0]
+    for b in prange(scratch.shape[0]):
+        xi = scratch[b, 3, :3]
+        for k in range(b * _BLOCK, min(m, (b + 1) * _BLOCK)):
+            p = points[k]
+            element[k] = -1
+            cell = 0
+            stride = 1
+            outside = False
+            for d in range(3):
+                t = np.floor((p[d] - g0[d]) * inv[d])
+                if not (t >= -1.0 and t <= dims[d]):  # beyond every box; also rejects NaN
+                    outside = True
+                    break
+                cell += min(max(int(t), 0), dims[d] - 1) * stride
+                stride *= dims[d]
+            if outside:
+                continue
+            for s in range(ptr[cell], ptr[cell + 1]):
+                e = items[s]
+                if not (lo[e, 0] <= p[0] <= hi[e, 0] and lo[e, 1] <= p[1] <= hi[e, 1]
+                        and lo[e, 2] <= p[2] <= hi[e, 2]):
+                    continue
+                if not _tet_coordinates(X, conn[e], p, xi):
+                    continue
+                if (xi[0] >= -_XI_TOL and xi[1] >= -_XI_TOL and xi[2] >= -_XI_TOL
+                        and xi[0] + xi[1] + xi[2] <= 1.0 + _XI_TOL):
+                    element[k] = e
+                    break
+
+
 def _newton_xi(points, xe):
     """Natural coordinates of points (k, 3) in the elements of node coordinates xe (k, 8, 3):
     Newton on x(xi) = p from xi = 0, each point stopped after the step whose max |component| is
@@ -304,14 +365,38 @@ def _search(points, X, conn, tol):
     items = np.empty(int(ptr[-1]), dtype=np.int64)
     _bin_elements(lo, hi, g0, inv, dims, ptr, items)  # fill
     scratch = np.empty(((m + _BLOCK - 1) // _BLOCK, 4, 4))
-    _locate(points, X, conn, lo, hi, g0, inv, dims, ptr, items, element, scratch)
+    locate = _locate if conn.shape[1] == 8 else _locate_tets
+    locate(points, X, conn, lo, hi, g0, inv, dims, ptr, items, element, scratch)
     return points, X, conn, element
 
 
 def locate_points(points: np.ndarray, X: np.ndarray, conn: np.ndarray, tol: float = 1e-9) -> np.ndarray:
-    """The element of a hexahedral mesh holding each point (m,) int64, -1 outside: the
-    ``element`` of :func:`point_in_hexahedra` without its ``xi``."""
+    """The element of a hexahedral (conn (ne, 8)) or tetrahedral (conn (ne, 4)) mesh holding
+    each point (m,) int64, -1 outside: the ``element`` of :func:`point_in_elements` without
+    its ``xi``."""
     return _search(points, X, conn, tol)[3]
+
+
+def point_in_elements(points: np.ndarray, X: np.ndarray, conn: np.ndarray, tol: float = 1e-9):
+    """:func:`point_in_hexahedra` for conn (ne, 8), :func:`point_in_tetrahedra` for (ne, 4)."""
+    return (point_in_hexahedra if conn.shape[1] == 8 else point_in_tetrahedra)(points, X, conn, tol)
+
+
+def point_in_tetrahedra(
+    points: np.ndarray, X: np.ndarray, conn: np.ndarray, tol: float = 1e-9
+) -> tuple[np.ndarray, np.ndarray]:
+    """Locate points in a tetrahedral mesh (reference configuration): ``element`` (m,) int64
+    (-1 outside) and ``xi`` (m, 3), the natural coordinates of :mod:`arlequin.fe.tet4` in it
+    (the linear map inverted exactly, numpy); the rules of :func:`point_in_hexahedra` (widened
+    boxes, faces count within 1e-7, the first element in index order wins)."""
+    points, X, conn, element = _search(points, X, conn, tol)
+    xi = np.zeros((points.shape[0], 3))
+    found = np.nonzero(element >= 0)[0]
+    if found.size:
+        x = X[conn[element[found]]]
+        J = np.stack([x[:, 1] - x[:, 0], x[:, 2] - x[:, 0], x[:, 3] - x[:, 0]], axis=2)
+        xi[found] = np.linalg.solve(J, (points[found] - x[:, 0])[:, :, None])[:, :, 0]
+    return element, xi
 
 
 def point_in_hexahedra(

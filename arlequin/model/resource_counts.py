@@ -223,7 +223,7 @@ def _fe_count(deck, name, part, available: int, notes: list) -> _FECount:
     if box is not None:
         c = np.asarray([int(v) for v in box.cells], dtype=np.int64)
         lo, hi = _vec(box.min), _vec(box.max)
-        ne = int(np.prod(c.astype(object)))
+        ne = int(np.prod(c.astype(object))) * (6 if part.element == "tet4" else 1)  # tet4: 6 per cell
         nn = int(np.prod((c + 1).astype(object)))
         h = (hi - lo) / c
         return _FECount(nn, ne, ne * nq, mat.n_state, lo, hi, c, float(h.min()), float(h.max()))
@@ -239,11 +239,12 @@ def _fe_count(deck, name, part, available: int, notes: list) -> _FECount:
     from arlequin.fe.mesh import MeshError, read_mesh
 
     try:
-        X, conn, _ = read_mesh(str(path), float(part.mesh.scale))
+        X, conn, _ = read_mesh(str(path), float(part.mesh.scale),
+                               "tetra" if part.element == "tet4" else "hexahedron", part.mesh.volume)
     except (MeshError, OSError, ValueError) as err:
         raise DeckError([deck.issue(f"parts.{name}.mesh.file", part.mesh.file, str(err))]) from None
     notes.append(f"part {name}: counts read from {part.mesh.file}")
-    xe = X[conn[:, [0, 1, 3, 4]]]
+    xe = X[conn[:, [0, 1, 3, 4]]] if conn.shape[1] == 8 else X[conn]  # the edges from node 0
     edges = np.linalg.norm(xe[:, 1:] - xe[:, :1], axis=2)
     return _FECount(X.shape[0], conn.shape[0], conn.shape[0] * nq, mat.n_state, X.min(axis=0), X.max(axis=0),
                     None, float(edges.min()), float(edges.max()))

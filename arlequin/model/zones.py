@@ -17,10 +17,9 @@ from arlequin.contact.rigid import RigidBody
 from arlequin.coupling.mls import mls_shape_functions
 from arlequin.deck import DeckError
 from arlequin.deck.errors import NO_VALUE
-from arlequin.fe.hex8 import shape_functions
-from arlequin.fe.kernels import lumped_masses
+from arlequin.fe import hex8, tet4
 from arlequin.fe.mesh import MeshError, box_mesh, drop_elements, read_mesh
-from arlequin.fe.zone import FEZone
+from arlequin.fe.zone import ELEMENT_TYPES, FEZone
 from arlequin.model import geometry, selections
 from arlequin.model.constraints import sph_symmetry_planes
 from arlequin.model.state import ZoneState
@@ -32,7 +31,7 @@ from arlequin.sph.zone import SPHZone
 class PartGeometry:
     """Where a part's points are, before any physics.
 
-    X (n, 3) m reference positions; conn (ne, 8) int32 for a mesh (else None); sets: named node
+    X (n, 3) m reference positions; conn (ne, 8 | 4) int32 for a mesh (else None); sets: named node
     sets of a mesh file; spacing (m): smallest element edge or particle spacing; region: the
     SPH part's volume (else None).
     """
@@ -45,15 +44,17 @@ class PartGeometry:
 
 
 def _min_edge(X: np.ndarray, conn: np.ndarray) -> float:
-    edges = [(0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4), (0, 4), (1, 5), (2, 6), (3, 7)]
+    edges = hex8.EDGES if conn.shape[1] == 8 else tet4.EDGES
     d = [np.linalg.norm(X[conn[:, i]] - X[conn[:, j]], axis=1) for i, j in edges]
     return float(np.min(d))
 
 
 # ----------------------------------------------------------------------------- fe
 def fe_geometry(name, part, deck, problems) -> PartGeometry:
-    """Nodes and hexahedra of a box mesh or a mesh file (scaled to metres)."""
+    """Nodes and elements of a box mesh or a mesh file (scaled to metres): hexahedra, or for
+    tet4 tetrahedra (a box's cells split in 6, arlequin.fe.tet4.box_tetrahedra)."""
     box = part.mesh.box
+    cell = ELEMENT_TYPES[part.element].cell
     if box is not None:
         X, conn = box_mesh(selections.vector(box.min), selections.vector(box.max), [int(c) for c in box.cells])
         sets = {}
@@ -66,11 +67,16 @@ def fe_geometry(name, part, deck, problems) -> PartGeometry:
                 raise DeckError([deck.issue(f"parts.{name}.mesh.without", NO_VALUE,
                                             f"removes all {conn.shape[0]} elements of the box")])
             X, conn, _ = drop_elements(X, conn, ~hole)
+        if cell == "tetra":
+            conn = tet4.box_tetrahedra(conn)
     else:
         try:
-            X, conn, sets = read_mesh(str(deck.base_dir / part.mesh.file), float(part.mesh.scale))
+            X, conn, sets = read_mesh(str(deck.base_dir / part.mesh.file), float(part.mesh.scale), cell,
+                                      part.mesh.volume)
         except MeshError as err:  # wrong cell types, inverted elements, unreadable: the user's file
-            raise DeckError([deck.issue(f"parts.{name}.mesh.file", part.mesh.file, str(err))]) from None
+            key = "volume" if part.mesh.volume is not None and "physical volume" in str(err) else "file"
+            value = part.mesh.volume if key == "volume" else part.mesh.file
+            raise DeckError([deck.issue(f"parts.{name}.mesh.{key}", value, str(err))]) from None
     return PartGeometry(X=X, spacing=_min_edge(X, conn), conn=conn, sets=sets)
 
 
@@ -79,16 +85,27 @@ def fe_zone(name, part, deck, materials, geom: PartGeometry, weight) -> ZoneStat
     material = materials[part.material]
     phys = FEZone.build(geom.X, geom.conn, part.element, material, weight, float(part.hourglass))
     mass = phys.lumped_mass()
-    full = lumped_masses(geom.X, geom.conn, np.full(geom.conn.shape[0], material.density), geom.X.shape[0])
+    full = _unweighted_masses(phys, material)
     return ZoneState.at_rest(name, "fe", phys, geom.X, mass, mass / full, geom.spacing, geom.sets)
+
+
+def _unweighted_masses(phys: FEZone, material) -> np.ndarray:
+    """The zone's lumped masses without the Arlequin weights (kg), (nn,)."""
+    if phys.element == "tet4":
+        V = np.repeat(0.25 * material.density * phys.element_volumes, 4)
+        return np.bincount(phys.conn.ravel(), weights=V, minlength=phys.n_nodes)
+    from arlequin.fe.kernels import lumped_masses
+
+    return lumped_masses(phys.X, phys.conn, np.full(phys.n_elements, material.density), phys.n_nodes)
 
 
 def fe_point_probe(part, zone, geom: PartGeometry, point, named: bool):
     """The element holding ``point`` (1, 3) and its shape functions, or None."""
-    e, xi = geometry.point_in_hexahedra(point, geom.X, geom.conn)
+    e, xi = geometry.point_in_elements(point, geom.X, geom.conn)
     if e[0] < 0:
         return None
-    return geom.conn[e[0]].astype(np.int64), shape_functions(xi)[0]
+    shape = hex8 if geom.conn.shape[1] == 8 else tet4
+    return geom.conn[e[0]].astype(np.int64), shape.shape_functions(xi)[0]
 
 
 # ----------------------------------------------------------------------------- sph

@@ -34,7 +34,7 @@ def _pieces(blocks: list[Block], model, rank: int) -> list[tuple[Block, np.ndarr
     out = []
     for b, z in zip(blocks, model.zones):
         variables = {**b.variables, GLOBAL_ID: ("node", 1)}
-        if b.kind == "hexahedron":
+        if b.kind in ("hexahedron", "tetra"):
             cells = np.arange(z.physics.n_owned, dtype=np.int64)
             conn = np.asarray(b.cells)[cells]
             rows = np.unique(conn)  # local rows, owned nodes first

@@ -28,7 +28,7 @@ _ATTRIBUTE_TYPE = {1: "Scalar", 3: "Vector", 9: "Tensor"}  # by stored component
 _COMPONENTS = (1, 3, 6, 9)  # declared: 6 is a symmetric tensor, stored as 9
 #: Column j of the stored 3x3 row-major tensor is column SYM_TO_FULL[j] of xx yy zz xy yz xz.
 SYM_TO_FULL = np.array([0, 3, 5, 3, 1, 4, 5, 4, 2], dtype=np.intp)
-_CELL_NODES = {"hexahedron": 8, "triangle": 3}
+_CELL_NODES = {"hexahedron": 8, "tetra": 4, "triangle": 3}
 _RESERVED_ATTRS = {"fields_format", "run_id"}
 
 
@@ -57,10 +57,10 @@ class Block:
     """One mesh block of the field output.
 
     name : block name (letters, digits, ``_ . + -``), e.g. ``"fe"``, ``"sph"``.
-    kind : ``"hexahedron"`` (FE zone), ``"triangle"`` (a surface: a rigid body) or ``"points"``
+    kind : ``"hexahedron"`` or ``"tetra"`` (FE zone), ``"triangle"`` (a surface: a rigid body) or ``"points"``
         (SPH particles, one vertex cell each).
     points : (n, 3) float64 reference coordinates (m).
-    cells : (ne, 8) int32 connectivity in VTK hexahedron order, (ne, 3) int32 triangles, or None
+    cells : (ne, 8) int32 connectivity in VTK hexahedron order, (ne, 4) VTK tetra order, (ne, 3) int32 triangles, or None
         for ``"points"``.
     variables : name -> (center, n_components); center ``"node"`` (n rows) or ``"cell"`` (ne rows;
         n for points blocks); components 1 (Scalar), 3 (Vector), 6 (symmetric tensor given in the
@@ -69,7 +69,7 @@ class Block:
     """
 
     name: str
-    kind: Literal["hexahedron", "triangle", "points"]
+    kind: Literal["hexahedron", "tetra", "triangle", "points"]
     points: np.ndarray
     cells: np.ndarray | None
     variables: dict[str, tuple[str, int]] = field(default_factory=dict)
@@ -77,9 +77,9 @@ class Block:
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not _NAME_RE.match(self.name):
             raise ValueError(f"block name {self.name!r}: use letters, digits, _ . + -")
-        if self.kind not in ("hexahedron", "triangle", "points"):
+        if self.kind not in ("hexahedron", "tetra", "triangle", "points"):
             raise ValueError(
-                f"block {self.name}: kind must be 'hexahedron', 'triangle' or 'points'"
+                f"block {self.name}: kind must be 'hexahedron', 'tetra', 'triangle' or 'points'"
             )
         pts = np.ascontiguousarray(self.points, dtype=np.float64)
         if pts.ndim != 2 or pts.shape[1] != 3 or pts.shape[0] == 0:
@@ -121,7 +121,7 @@ class Block:
 
     @property
     def n_cells(self) -> int:
-        """Hexahedra or triangles, or one vertex cell per particle for a points block."""
+        """Hexahedra, tetrahedra or triangles, or one vertex cell per particle for a points block."""
         return self.n_points if self.kind == "points" else int(self.cells.shape[0])
 
     def rows(self, center: str) -> int:

@@ -24,9 +24,10 @@ and by meshio, for 1.5 times the bytes of the tensor.
 HDF5 layout (``fields.h5``)::
 
     /                            attrs: fields_format, run_id, + the metadata (strings)
-    /mesh/<block>                attrs: kind ("hexahedron" | "triangle" | "points")
+    /mesh/<block>                attrs: kind ("hexahedron" | "tetra" | "triangle" | "points")
     /mesh/<block>/points         (n, 3) float64, reference coordinates (m)
-    /mesh/<block>/connectivity   (ne, 8) int32, VTK hexahedron order | (nt, 3) int32 triangles,
+    /mesh/<block>/connectivity   (ne, 8) int32, VTK hexahedron order | (ne, 4) VTK tetra order |
+                                 (nt, 3) int32 triangles,
                                  counter-clockwise seen from outside | (n, 1) int32 for points
     /frames                      attrs: segment, first_frame, capacity, planned_capacity, run_id
     /frames/time                 (capacity,) float64 (s); NaN until that frame is complete

@@ -21,7 +21,7 @@ def mesh_xml(b: Block) -> str:
     """The <Topology> and <Geometry> of block ``b`` (the reference mesh, in ``fields.h5``)."""
     n = b.n_points
     if b.kind != "points":
-        topology = {"hexahedron": "Hexahedron", "triangle": "Triangle"}[b.kind]
+        topology = {"hexahedron": "Hexahedron", "tetra": "Tetrahedron", "triangle": "Triangle"}[b.kind]
         topo = (
             f'        <Topology TopologyType="{topology}" NumberOfElements="{b.n_cells}">\n'
             f'          <DataItem Dimensions="{b.n_cells} {_CELL_NODES[b.kind]}" '
