@@ -19,7 +19,7 @@ import numpy as np
 
 from arlequin.deck import DeckError
 from arlequin.deck.errors import NO_VALUE
-from arlequin.model.selections import selected
+from arlequin.model.selections import empty_issue, selected
 from arlequin.model.state import Prescribed, ZoneState
 
 
@@ -61,7 +61,8 @@ def apply_constraints(deck, zones: list[ZoneState], problems: list) -> list[Pres
                         z.free[idx, c] = False
                         prescribed.append(Prescribed(zi, idx, c, float(val), con.history))
         if hits == 0:
-            problems.append(deck.issue(f"constraints.{ci}.where", NO_VALUE, "selects no node or particle"))
+            picked = [zones[zi] for zi in zones_for(con.parts, zones, rigid=False)]
+            problems.append(empty_issue(deck, f"constraints.{ci}.where", con.where, picked))
     _rigid_symmetry(deck, zones)
     for z in zones:
         z.minv[:] = np.where(z.free, 1.0 / z.mass[:, None], 0.0)

@@ -7,9 +7,8 @@ so that an overlap does not count the load twice.
 
 from __future__ import annotations
 
-from arlequin.deck.errors import NO_VALUE
 from arlequin.model.constraints import zones_for
-from arlequin.model.selections import selected, vector
+from arlequin.model.selections import empty_issue, selected, vector
 from arlequin.model.state import Gravity, NodalLoad, ZoneState
 
 
@@ -25,7 +24,8 @@ def build_loads(deck, zones: list[ZoneState], problems: list) -> tuple[list[Noda
         picks = [(zi, idx) for zi, idx in picks if idx.size]
         total = sum(idx.size for _, idx in picks)
         if total == 0:
-            problems.append(deck.issue(f"loads.{li}.where", NO_VALUE, "selects no node or particle"))
+            picked = [zones[zi] for zi in zones_for(load.parts, zones)]
+            problems.append(empty_issue(deck, f"loads.{li}.where", load.where, picked))
             continue
         for zi, idx in picks:
             share = zones[zi].weight[idx] / total

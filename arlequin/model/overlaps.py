@@ -5,7 +5,7 @@ An element belongs to an overlap when its centroid lies in the overlap region; a
 its reference position does. Without an explicit ``overlap:``, the overlap is the intersection
 of the two parts: the elements whose centroid lies in the SPH part's region and the particles
 that lie in an element of the FE part. Every overlap element must hold particles (the overlap
-lies inside both parts).
+lies inside both parts); an overlap tetrahedron's centroid must lie in the SPH part's region.
 """
 
 from __future__ import annotations
@@ -33,14 +33,21 @@ class Overlap:
 
 
 def _empty_elements(deck, path, fe, sph, g_fe, g_sph, elems, parts_in, centroids):
-    owner = geometry.locate_points(g_sph.X[parts_in], g_fe.X, g_fe.conn[elems])
-    empty = np.setdiff1d(np.arange(elems.size), owner[owner >= 0])
+    if g_fe.conn.shape[1] == 4:
+        # a tetrahedron is a sixth of the lattice's cell where a box is split: it may hold no
+        # lattice point and still lie inside the SPH part; its centroid must
+        empty = np.flatnonzero(~g_sph.region.contains(centroids[elems]))
+        rule = "lies outside"
+    else:
+        owner = geometry.locate_points(g_sph.X[parts_in], g_fe.X, g_fe.conn[elems])
+        empty = np.setdiff1d(np.arange(elems.size), owner[owner >= 0])
+        rule = "holds no particle of"
     if not empty.size:
         return None
     e = int(elems[empty[0]])
     return deck.issue(path, NO_VALUE, (
         f"element {e} of {fe} (centroid {np.array2string(centroids[e], precision=5)} m) "
-        f"holds no particle of {sph}, and {empty.size - 1} more: the overlap must lie "
+        f"{rule} {sph}, and {empty.size - 1} more: the overlap must lie "
         f"inside both parts"))
 
 

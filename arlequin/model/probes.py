@@ -10,9 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from arlequin.deck.errors import NO_VALUE
 from arlequin.model.constraints import zones_for
-from arlequin.model.selections import selected, vector
+from arlequin.model.selections import empty_issue, selected, vector
 from arlequin.model.state import Probe, ZoneState
 from arlequin.model.zones import ZONE_KINDS
 
@@ -56,7 +55,8 @@ def build_probes(deck, zones: list[ZoneState], geoms: dict, problems: list) -> l
         else:
             probe = _selection_probe(spec, comp, zones)
             if probe is None:
-                problems.append(deck.issue(f"output.probes.{pi}.where", NO_VALUE, "selects no node or particle"))
+                picked = [zones[zi] for zi in zones_for([spec.part] if spec.part else None, zones)]
+                problems.append(empty_issue(deck, f"output.probes.{pi}.where", spec.where, picked))
                 continue
         probes.append(probe)
     return probes

@@ -68,6 +68,28 @@ def selection_mask(spec, X: np.ndarray, spacing: float, node_sets: dict) -> np.n
     return _shape(spec, kind).contains(X)
 
 
+def empty_rule(spec, zones) -> str:
+    """The rule of a selection that picks no point of ``zones`` (ZoneStates): for a ``set``
+    that none of them has, the sets they have (a mesh file's node sets and Gmsh physical
+    groups), else "selects no node or particle"."""
+    if spec.kind == "set" and not any(spec.set in z.node_sets for z in zones):
+        names = sorted({n for z in zones for n in z.node_sets})
+        have = ", ".join(names) if names else "none (only a mesh file's node sets and physical groups are sets)"
+        return f"node set {spec.set!r} does not exist; the sets of these parts are: {have}"
+    return "selects no node or particle"
+
+
+def empty_issue(deck, key: str, spec, zones):
+    """The deck issue of selection ``spec`` at ``key`` (e.g. "loads.0.where") that picks no
+    point of ``zones``: at ``key.set`` with the set's name for a missing set (:func:`empty_rule`)."""
+    from arlequin.deck.errors import NO_VALUE
+
+    rule = empty_rule(spec, zones)
+    if spec.kind == "set" and rule.startswith("node set"):
+        return deck.issue(f"{key}.set", spec.set, rule)
+    return deck.issue(key, NO_VALUE, rule)
+
+
 def selected(spec, zone) -> np.ndarray:
     """Indices (k,) int64 of the points of ``zone`` (a ZoneState) picked by ``spec``."""
     return np.nonzero(selection_mask(spec, zone.X, zone.spacing, zone.node_sets))[0]

@@ -151,6 +151,11 @@ def subcycle(deck, zones: list[ZoneState], couplings: list[CouplingState], presc
     if not coupled:
         return 1, n_steps, {}
     for zi in coupled:
+        if zones[zi].physics.element_layers > 1:  # the sub-zone would cut the nodal averages
+            raise DeckError([deck.issue("time.subcycling", True, (
+                f"part {zones[zi].name} has element {zones[zi].physics.element}, whose force reads "
+                "the nodally averaged volume change of the neighbouring elements: subcycling "
+                "splits the zone and is not supported with it"))])
         mat = zones[zi].physics.material
         if mat.n_state:
             raise DeckError([deck.issue("time.subcycling", True, (

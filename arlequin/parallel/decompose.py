@@ -6,7 +6,8 @@ steps are. What is cut, per zone kind (the zones' own ``restricted`` methods sli
 
 * an FE zone is partitioned by node (:func:`arlequin.parallel.partition.rcb`); a rank keeps
   every element that touches one of its nodes (an element is owned, for the energies, by the
-  rank of its first node) and every node of those elements. Each owned node then sums its force
+  rank of its first node) and every node of those elements (tet4, whose force reads nodal
+  averages: the elements within ``FEZone.element_layers`` = 3 rings of them). Each owned node then sums its force
   over the same elements in the same order as the serial run: no reverse scatter; the price is
   that elements on a cut are computed on both sides.
 * an SPH zone is partitioned by particle; a rank keeps its particles, their neighbours (layer
@@ -365,8 +366,11 @@ def local_points(z: ZoneState, part: np.ndarray, rank: int):
     owned = np.nonzero(part == rank)[0]
     p = _fe_of(z.physics)
     if isinstance(p, FEZone):
-        conn = p.conn.astype(np.int64)
-        touch = np.nonzero(np.any(part[conn] == rank, axis=1))[0]
+        conn = p.conn.astype(np.int64)  # (ne, nen): any element type
+        near = part == rank
+        for _ in range(p.element_layers):  # tet4: its force reads 3 element rings (nodal averages)
+            touch = np.nonzero(np.any(near[conn], axis=1))[0]
+            near[conn[touch]] = True
         mine = part[conn[touch, 0]] == rank
         elements = np.concatenate([touch[mine], touch[~mine]])
         nodes = np.unique(conn[elements])

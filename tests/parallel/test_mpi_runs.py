@@ -86,7 +86,9 @@ CASES = [("bar_mixed", 2, True, ()), ("bar_mixed", 3, False, ("parts.bar_sph.spa
          # the HJC impact, 8 us: three reference updates (each cuts the pieces anew), self-contact
          ("slab_impact_hjc", 2, False, ("time.end=8e-6",)),
          # bar_mixed subcycled (m = 4 fine steps per coarse one), as tests/regression/test_restart.py
-         ("bar_mixed", 3, False, SUBCYCLED)]
+         ("bar_mixed", 3, False, SUBCYCLED),
+         # tet4 (its force reads three element rings: the cut keeps them) coupled on tets
+         ("bar_mixed", 2, False, ("parts.bar_fe.element=tet4", "parts.bar_sph.spacing=0.5mm", "time.end=4e-6"))]
 
 
 @pytest.mark.parametrize("stem,ranks,fields,extra", CASES)
