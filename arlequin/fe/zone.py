@@ -331,7 +331,7 @@ class FEZone:
 
         Tetrahedra: L_e = 3 V_e / A_max, the element's smallest altitude (LS-DYNA's length of
         the 4-node tetrahedron); the measured critical step 2 / omega_max of the tet4 zone is
-        1.2-1.3 x this estimate on a Kuhn mesh of cubes and about 2.7 x on a distorted one
+        1.15-1.3 x this estimate on Kuhn meshes of cubes and 1.7-2.7 x on distorted ones
         (nu = 0.22 and 0.45, tests/unit/test_fe_tet4.py).
         The reference value: u and v do not enter. The element weight does not either (alpha
         scales stiffness and mass alike). With nu = 0 this is exactly the critical step

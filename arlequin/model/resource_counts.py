@@ -242,7 +242,9 @@ def _fe_count(deck, name, part, available: int, notes: list) -> _FECount:
         X, conn, _ = read_mesh(str(path), float(part.mesh.scale),
                                "tetra" if part.element == "tet4" else "hexahedron", part.mesh.volume)
     except (MeshError, OSError, ValueError) as err:
-        raise DeckError([deck.issue(f"parts.{name}.mesh.file", part.mesh.file, str(err))]) from None
+        on_volume = part.mesh.volume is not None and "physical volume" in str(err)
+        key, value = ("volume", part.mesh.volume) if on_volume else ("file", part.mesh.file)
+        raise DeckError([deck.issue(f"parts.{name}.mesh.{key}", value, str(err))]) from None
     notes.append(f"part {name}: counts read from {part.mesh.file}")
     xe = X[conn[:, [0, 1, 3, 4]]] if conn.shape[1] == 8 else X[conn]  # the edges from node 0
     edges = np.linalg.norm(xe[:, 1:] - xe[:, :1], axis=2)
