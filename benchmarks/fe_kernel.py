@@ -1,4 +1,4 @@
-"""FE zone speed: microseconds per element and explicit step, both elements, 1 and 2 threads.
+"""FE zone speed: microseconds per element and explicit step, every element, 1 and 2 threads.
 
 A minimal central-difference loop on the zone API (kick, drift, internal forces, a = -f/m) on a
 100 x 20 x 20 box of 1 mm concrete cubes (40 000 elements), with an initial Gaussian velocity
@@ -6,6 +6,11 @@ pulse so that the stresses are not zero. Each figure is the median (and min-max 
 ``--runs`` timed runs of ``--steps`` steps, after a warm-up that compiles the kernels.
 
     python benchmarks/fe_kernel.py [--cells 100 20 20] [--steps 50] [--runs 7] [--no-whole-step]
+
+``tet4`` runs the same box with every cube split in 6 tetrahedra (240 000 elements on the
+default mesh): its row gives the time per tetrahedron-step and, in the last column, per cube
+(6 tetrahedra), the figure to set beside a hexahedron's. The load average is printed first: on a
+shared machine compare only rows of the same run.
 
 The ``whole step`` rows run benchmarks/decks/fe_box.yaml (the same mesh and pulse, hex8_reduced)
 through ``arlequin run`` in a fresh process: the solver's whole step per element, energy balance
@@ -26,6 +31,7 @@ import numpy as np
 from _whole_step import whole_step
 
 from arlequin.fe.mesh import box_mesh
+from arlequin.fe.tet4 import box_tetrahedra
 from arlequin.fe.zone import FEZone
 from arlequin.materials import build_material
 
@@ -60,6 +66,8 @@ def bench(element: str, cells, n_steps: int, runs: int, threads: int) -> tuple[f
     mat = build_material(SimpleNamespace(model="elastic", density=2300.0, young=30e9, poisson=0.22))
     h = 1e-3
     X, conn = box_mesh([0, 0, 0], np.asarray(cells) * h, cells)
+    if element == "tet4":
+        conn = box_tetrahedra(conn)
     zone = FEZone.build(X, conn, element, mat, None, 0.05)
     neg_inv_m = -1.0 / zone.lumped_mass()
     dt = 0.9 * zone.stable_dt()
@@ -90,20 +98,25 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=50)
     p.add_argument("--runs", type=int, default=7)
     p.add_argument("--threads", type=int, nargs="+", default=[1, 2])
-    p.add_argument("--elements", nargs="+", default=["hex8_reduced", "hex8_full"])
+    p.add_argument("--elements", nargs="+", default=["hex8_reduced", "hex8_full", "tet4"])
     p.add_argument("--whole-step", action=argparse.BooleanOptionalAction, default=True,
                    help="also time the whole step through `arlequin run` (hex8_reduced deck)")
     p.add_argument("--whole-runs", type=int, default=5)
     args = p.parse_args()
     ne = int(np.prod(args.cells))
-    print(f"mesh {args.cells} = {ne} elements, {args.steps} steps x {args.runs} runs")
-    print(f"{'element':14s} {'threads':>7s} {'median us/el-step':>18s} {'min':>8s} {'max':>8s}")
+    import os
+
+    load = os.getloadavg()
+    print(f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} (1, 5, 15 min)")
+    print(f"mesh {args.cells} = {ne} cubes, {args.steps} steps x {args.runs} runs")
+    print(f"{'element':14s} {'threads':>7s} {'median us/el-step':>18s} {'min':>8s} {'max':>8s} {'us/cube-step':>13s}")
     for element in args.elements:
         for th in args.threads:
             if th > numba.config.NUMBA_NUM_THREADS:
                 continue
             med, lo, hi = bench(element, args.cells, args.steps, args.runs, th)
-            print(f"{element:14s} {th:7d} {med:18.4f} {lo:8.4f} {hi:8.4f}")
+            per_cube = med * (6 if element == "tet4" else 1)
+            print(f"{element:14s} {th:7d} {med:18.4f} {lo:8.4f} {hi:8.4f} {per_cube:13.4f}")
     if args.whole_step and args.cells == [100, 20, 20]:
         # the same mesh and pulse through `arlequin run` (benchmarks/decks/fe_box.yaml): the
         # whole step of the solver (kick-drift, forces, accelerations, work, balance, probes)

@@ -146,7 +146,7 @@ _MAZARS = ("{model: mazars, density: 2300, young: 30 GPa, poisson: 0.22, tensile
 #: small decks that together call every cached kernel (tests/regression/test_compile.py checks it);
 #: each runs a few steps
 WARM_DECKS = {
-    # FE (both elements, both materials) glued to SPH (cubic spline) by the h1 form; loads,
+    # FE (every element, both materials) glued to SPH (cubic spline) by the h1 form; loads,
     # constraints, initial velocity, probes of every kind, extrema, every field variable
     "fe_sph": f"""
 materials: {{elastic: {_ELASTIC}, neo: {_NEO}}}
@@ -155,6 +155,8 @@ parts:
          mesh: {{box: {{min: [0, 0, 0], max: ["6 mm", "2 mm", "2 mm"], cells: [6, 2, 2]}}}}}}
   fe_f: {{kind: fe, material: neo, element: hex8_full,
          mesh: {{box: {{min: [0, "4 mm", 0], max: ["4 mm", "6 mm", "2 mm"], cells: [4, 2, 2]}}}}}}
+  fe_t: {{kind: fe, material: neo, element: tet4,
+         mesh: {{box: {{min: [0, "8 mm", 0], max: ["2 mm", "10 mm", "2 mm"], cells: [2, 2, 2]}}}}}}
   sph: {{kind: sph, material: elastic, spacing: 0.5 mm,
         region: {{box: {{min: ["5 mm", 0, 0], max: ["9 mm", "2 mm", "2 mm"]}}}}}}
 couplings:
@@ -168,6 +170,7 @@ loads:
   - {{gravity: [0, 0, -9.81], parts: [sph]}}
 initial:
   - {{velocity: ["x", 0, 0], parts: [sph]}}
+  - {{velocity: [0, 0, "y"], parts: [fe_t]}}
 contacts:
   - {{parts: [fe_f, sph]}}   # the particles against an FE surface (none touch it: the kernels run)
 time: {{end: 1 us, safety: 0.9, max_steps: 6}}
@@ -177,6 +180,7 @@ output:
     - {{name: fe_v, point: ["3 mm", "1 mm", "1 mm"], part: fe_r, quantity: velocity, component: x}}
     - {{name: sph_u, point: ["7 mm", "1 mm", "1 mm"], quantity: displacement, component: magnitude}}
     - {{name: full_a, point: ["2 mm", "5 mm", "1 mm"], quantity: acceleration, component: z}}
+    - {{name: tet_v, point: ["1 mm", "9 mm", "1 mm"], part: fe_t, quantity: velocity, component: z}}
     - {{name: reaction, where: {{plane: {{y: "4 mm"}}}}, part: fe_f, quantity: force, component: z}}
     - {{name: face, where: {{plane: {{x: "9 mm"}}}}, part: sph, quantity: velocity, component: x, reduce: max}}
   extrema:

@@ -25,8 +25,8 @@ from arlequin.results.fields import Block, FieldWriter, read_fields
 from tests.unit.impact_scene import ogive_into_block
 
 ROOT = Path(__file__).resolve().parents[2]
-VTK_CELL = {"hexahedron": 12, "triangle": 5, "points": 2}  # VTK_HEXAHEDRON, _TRIANGLE, _POLY_VERTEX
-MESHIO_CELL = {"hexahedron": "hexahedron", "triangle": "triangle", "points": "vertex"}
+VTK_CELL = {"hexahedron": 12, "tetra": 10, "triangle": 5, "points": 2}  # VTK_HEXAHEDRON, _TETRA, ...
+MESHIO_CELL = {"hexahedron": "hexahedron", "tetra": "tetra", "triangle": "triangle", "points": "vertex"}
 # skip before the runs of the fixtures are made (pytest.importorskip in _vtk_frames as well)
 needs_vtk = pytest.mark.skipif(importlib.util.find_spec("vtk") is None, reason="vtk not installed")
 
@@ -46,6 +46,15 @@ def mixed(tmp_path_factory):
     out = tmp_path_factory.mktemp("mixed")
     # 2 us: frames at 0, 1 and 2 us (fields every 1 us); 36 steps
     _run(["run", ROOT / "decks" / "bar_mixed.yaml", "-o", out, "-q", "--set", "time.end=2e-6"])
+    return out
+
+
+@pytest.fixture(scope="module")
+def tet(tmp_path_factory):
+    """decks/bar_mixed.yaml with a tet4 FE part (coupled on its tetrahedra), 2 us, 3 frames."""
+    out = tmp_path_factory.mktemp("tet")
+    _run(["run", ROOT / "decks" / "bar_mixed.yaml", "-o", out, "-q", "--set", "time.end=2e-6",
+          "--set", "parts.bar_fe.element=tet4", "--set", "parts.bar_sph.spacing=0.5mm"])
     return out
 
 
@@ -150,6 +159,15 @@ def test_vtk_xdmf_reader_reads_both_parts_of_a_mixed_bar_every_frame_bit_for_bit
 
 
 @needs_vtk
+def test_vtk_xdmf_reader_reads_a_tetrahedral_part_every_frame_bit_for_bit(tet):
+    series = _check_vtk_reads_every_part_and_frame(tet)
+    assert series.blocks["bar_fe"].kind == "tetra"
+    _check_stress_is_a_symmetric_tensor_of_nine(series)
+    peak = np.max(np.abs(series.blocks["bar_fe"].variables["stress"][-1]), axis=0)
+    assert peak[0] > 1e6  # Pa: the pulse's xx stress (rho c v = 8.3 MPa at 1 m/s) on the tets
+
+
+@needs_vtk
 def test_vtk_xdmf_reader_reads_the_projectile_surface_entering_the_block(impact):
     series = _check_vtk_reads_every_part_and_frame(impact)
     _check_stress_is_a_symmetric_tensor_of_nine(series)
@@ -185,7 +203,7 @@ def test_vtk_xdmf_reader_labels_symmetric_tensor_components_right(tmp_path):
     assert frame["sph"]["arrays"]["stress"][1].tolist() == [expect] * 8
 
 
-@pytest.mark.parametrize("run", ["mixed", "impact"])
+@pytest.mark.parametrize("run", ["mixed", "impact", "tet"])
 def test_meshio_reads_every_part_from_its_own_xdmf_every_frame_bit_for_bit(run, request):
     meshio = pytest.importorskip("meshio")
     out = request.getfixturevalue(run)
