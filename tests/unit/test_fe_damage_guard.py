@@ -95,7 +95,8 @@ class _Ratios(Observer):
         self.rows.append((step, float(reference_ratio(model.zones[0].physics.F, self.nu, self.dynamic).max())))
 
 
-@pytest.mark.parametrize("element, eq, nu", [("hex8_reduced", "mazars", 0.0), ("hex8_full", "dynamic", 0.2)])
+@pytest.mark.parametrize("element, eq, nu", [("hex8_reduced", "mazars", 0.0), ("hex8_full", "dynamic", 0.2),
+                                           ("tet4", "mazars", 0.0)])
 def test_warning_names_the_first_point_past_kappa0_with_its_position_time_and_ratio(tmp_path, element, eq, nu):
     model = build_model(load_deck_text(deck("stop", 0.5, element, eq, nu), tmp_path))
     with pytest.raises(GuardStop) as stop:
