@@ -353,7 +353,7 @@ def _probe_fe(tmp: Path) -> dict:
     out["close"] = max(0.0, warm["wall"] - warm["build"] - warm["loop"])
     # FE kernels alone, per element and step, serial (small) and parallel (large)
     fe_elem = {}
-    for element in ("hex8_reduced", "hex8_full"):
+    for element in ("hex8_reduced", "hex8_full", "tet4"):  # tet4: the box split in 6 per cube
         for mode, cells in (("serial", [36, 5, 5]), ("parallel", [72, 8, 8])):
             m = build_model(load_deck_text(_deck_text({"bar": _fe_part(cells, element=element)}), tmp))
             z = m.zones[0]

@@ -68,9 +68,13 @@ def test_cut_sph_zone_gives_its_owned_particles_the_whole_zones_forces_bitwise(n
     assert hourglass == pytest.approx(whole.hourglass_energy(), rel=1e-13)
 
 
-@pytest.mark.parametrize("element", ["hex8_reduced", "hex8_full"])
+@pytest.mark.parametrize("element", ["hex8_reduced", "hex8_full", "tet4"])
 def test_cut_fe_zone_gives_its_owned_nodes_the_whole_zones_forces_bitwise(element):
     X, conn = box_mesh([0, 0, 0], [6.0, 2.0, 1.0], (6, 2, 2))
+    if element == "tet4":  # its force reads three element rings (nodal averages): all kept
+        from arlequin.fe.tet4 import box_tetrahedra
+
+        conn = box_tetrahedra(conn)
     whole = FEZone.build(X, conn, element, build_material(MATERIAL), hourglass=0.1)
     n = X.shape[0]
     u = 1e-4 * np.random.default_rng(2).standard_normal((n, 3))
