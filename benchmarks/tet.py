@@ -75,12 +75,15 @@ def overrides(problem: str, element: str, cells) -> list[str]:
     return (STEEL_SET if problem == "steel" else []) + out
 
 
-def run_case(problem: str, element: str, cells, out: Path, reuse: bool) -> dict:
-    """The run's summary (with ``t``, ``u``: the first probe's history), from ``out`` or run."""
+def run_case(problem: str, element: str, cells, out: Path, reuse: bool, run: bool = True) -> dict | None:
+    """The run's summary (with ``t``, ``u``: the first probe's history), from ``out`` or run;
+    None when ``run`` is False and ``out`` does not hold it."""
     from arlequin.app.runner import run_deck
     from arlequin.deck import load_deck
 
     folder = out / f"{problem}_{element}_{'x'.join(map(str, cells))}"
+    if not (folder / "summary.json").exists() and not run:
+        return None
     if not (reuse and (folder / "summary.json").exists()):
         deck = load_deck(DECKS / DECK[problem], overrides(problem, element, cells))
         run_deck(deck, folder, quiet=True)
@@ -171,21 +174,27 @@ def main(argv=None) -> None:
     ap.add_argument("--out", default="/tmp/arlequin_tet")
     ap.add_argument("--only", nargs="*", choices=list(RESOLUTIONS), default=list(RESOLUTIONS))
     ap.add_argument("--reuse", action="store_true")
+    ap.add_argument("--no-run", action="store_true", help="only read the results there are (a row each that is missing)")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     import numba
 
     load0, t0 = os.getloadavg(), time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
-    run_case("bar", "tet4", [6, 2, 2], out / "warmup", False)  # compile outside the timings
-    run_case("bar", "hex8_full", [6, 2, 2], out / "warmup", False)
-    sections = []
+    if not args.no_run:
+        run_case("bar", "tet4", [6, 2, 2], out / "warmup", False)  # compile outside the timings
+        run_case("bar", "hex8_full", [6, 2, 2], out / "warmup", False)
+    sections, missing = [], []
     for problem in args.only:
         runs = []
         for cells in RESOLUTIONS[problem]:
             for element in (HEX[problem], "tet4"):
                 print(problem, element, cells, flush=True)
-                runs.append(((element, cells), run_case(problem, element, cells, out, args.reuse)))
+                s = run_case(problem, element, cells, out, args.reuse or args.no_run, not args.no_run)
+                if s is not None:
+                    runs.append(((element, cells), s))
+                else:
+                    missing.append(f"{problem} {element} {'x'.join(map(str, cells))}")
         title, what = TITLES[problem]
         if problem == "bar":
             body = bar_table(runs)
@@ -207,6 +216,8 @@ def main(argv=None) -> None:
         "(Bonet & Burton 1998) handed to the material as F-bar (docs/method.md). The tet4 stable step "
         "is the smallest altitude over the wave speed (0.71 x the cube's edge on these meshes).", "",
     ]
+    if missing:
+        head += [f"Not run (the session's time ran out): {', '.join(missing)}.", ""]
     Path(args.output).write_text("\n".join(head + sections))
     print("wrote", args.output)
 
