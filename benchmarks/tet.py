@@ -50,8 +50,10 @@ DECKS = ROOT / "decks"
 RESOLUTIONS = {  # problem -> three box meshes (cells along x, y, z)
     "bar": ([18, 3, 3], [36, 5, 5], [72, 10, 10]),
     "beam_linear": ([18, 3, 3], [36, 5, 5], [72, 10, 10]),
-    "beam": ([18, 3, 3], [36, 5, 5], [72, 10, 10]),
-    "steel": ([20, 2, 2], [40, 4, 4], [80, 8, 8]),
+    # the finest 3000 N and steel meshes are coarser than the linear beam's: the session's time on
+    # a loaded machine (the tet4 72 x 10 x 10 beam at 3000 N is about 5e8 tetrahedron-steps)
+    "beam": ([18, 3, 3], [36, 5, 5], [54, 7, 7]),
+    "steel": ([20, 2, 2], [40, 4, 4], [60, 6, 6]),
 }
 #: the hexahedron each problem's deck uses (the steel beam: the linear beam's)
 HEX = {"bar": "hex8_reduced", "beam_linear": "hex8_full", "beam": "hex8_full", "steel": "hex8_full"}

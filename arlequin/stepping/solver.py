@@ -131,6 +131,19 @@ class PhaseTimer:
         self._t = now
 
 
+def largest_speed2(zones) -> float:
+    """max |v|^2 over every row of every zone (NaN if some v is not finite), summed per row in
+    the order of :func:`arlequin.stepping.central_difference.kick_drift`, so the same bits."""
+    out = 0.0
+    for z in zones:
+        if z.v.shape[0]:
+            s = float(np.max((z.v * z.v).sum(axis=1)))
+            if s != s:
+                return s
+            out = max(out, s)
+    return out
+
+
 class Stepper:
     """The state of one run between steps: the model's arrays, the balance, the work buffers.
 
@@ -275,7 +288,10 @@ class Stepper:
         if self.parts is not None:  # the owners' u, v onto the ghosts; the largest speed of all
             self.timer.lap("integrate")
             self.parts.forward(model.zones)
-            vmax2 = self.parts.max_speed(vmax2)
+            # taken again after the forward: a ghost's kick used its own (incomplete) force, and
+            # its v is now its owner's (tet4's outer ghost ring would otherwise report 260 m/s
+            # where the serial run has 1: the constraint residual is relative to this speed)
+            vmax2 = self.parts.max_speed(largest_speed2(model.zones))
             self.timer.lap("exchange")
         if not math.isfinite(vmax2):
             raise self.diagnose(step + 1, t_next, "a velocity became non-finite")
