@@ -218,6 +218,11 @@ def main(argv=None) -> None:
         "(Bonet & Burton 1998) handed to the material as F-bar (docs/method.md). The tet4 stable step "
         "is the smallest altitude over the wave speed (0.71 x the cube's edge on these meshes).", "",
     ]
+    if args.reuse or args.no_run:
+        head += ["Rows already in the result folder were read back, not run again (--reuse): their wall "
+                 "times are those of the earlier call that ran them (in this file's case the same "
+                 "session, 1 thread, load 11-14; the hex8_full 72x10x10 linear beam was run again "
+                 "after a first run that shared the machine with a test suite).", ""]
     if missing:
         head += [f"Not run (the session's time ran out): {', '.join(missing)}.", ""]
     Path(args.output).write_text("\n".join(head + sections))
