@@ -36,13 +36,19 @@ def build_contacts(deck, zones: list[ZoneState], dt_stable: float, warnings: lis
     stable step they allow."""
     index = {z.name: i for i, z in enumerate(zones)}
     out = []
-    for spec in deck.contacts:
+    for ci, spec in enumerate(deck.contacts):
         a, b = (index[n] for n in spec.parts)
         if zones[a].kind == "sph" and zones[b].kind == "sph":
             contact, dt_stable = particle_contact(spec, zones, a, b, dt_stable, warnings)
             out.append(contact)
             continue
         if {zones[a].kind, zones[b].kind} == {"fe", "sph"}:
+            fe = zones[a] if zones[a].kind == "fe" else zones[b]
+            phys = fe.physics.fe if isinstance(fe.physics, SubcycledFE) else fe.physics
+            if phys.conn.shape[1] != 8:  # the surface is made of the hexahedra's quadrilaterals
+                raise DeckError([deck.issue(f"contacts.{ci}.parts", list(spec.parts), (
+                    f"the contact of particles against an FE surface needs a part of hexahedra: {fe.name} "
+                    f"has element {phys.element} (its boundary triangles are not a contact surface yet)"))])
             out.append(surface_contact(deck, zones, a, b, dt_stable))
             continue
         body, target = (a, b) if zones[a].kind == "rigid" else (b, a)

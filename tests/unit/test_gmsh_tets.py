@@ -156,3 +156,11 @@ def test_mixed_hexahedra_and_tetrahedra_are_refused_naming_both(tmp_path):
         read_mesh(path, cell="tetra")
     with pytest.raises(MeshError, match=r"found 6 tetra.*element: tet4 takes a tetrahedral mesh"):
         read_mesh(path)
+
+
+def test_particles_against_a_tet4_surface_are_refused_naming_the_contact():
+    from tests.unit.test_surface_contact import hammer_deck
+
+    text = hammer_deck().replace("element: hex8_reduced", "element: tet4")
+    with pytest.raises(DeckError, match=r"contacts\.0\.parts.*needs a part of hexahedra: hammer has element tet4"):
+        build_model(load_deck_text(text, Path("."), []))
