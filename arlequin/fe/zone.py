@@ -1,9 +1,11 @@
-"""The FE zone: hexahedral mesh, reference data, material state and per-step buffers as arrays.
+"""The FE zone: hexahedral or tetrahedral mesh, reference data, material state and per-step
+buffers as arrays.
 
 :class:`FEZone` is a struct of arrays and implements the zone interface
 :class:`arlequin.model.zone.ZonePhysics`; the per-step path (:meth:`FEZone.internal_forces`)
-runs three numba passes and the material's stress kernel (see :mod:`arlequin.fe.kernels`),
-allocating nothing. Element weights alpha_e implement the Arlequin partition of energy
+runs three numba passes and the material's stress kernel (see :mod:`arlequin.fe.kernels`; tet4:
+:mod:`arlequin.fe.tet_kernels`), allocating nothing. The element formulations are the registry
+:data:`ELEMENT_TYPES`, keyed by the deck name. Element weights alpha_e implement the Arlequin partition of energy
 (METHOD.md section 2): they multiply the element's internal force, stored energy, hourglass
 stiffness and mass; an element is in the overlap V_g or not as its centroid
 (:meth:`FEZone.element_centroids`) is, which the caller decides.
