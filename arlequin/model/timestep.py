@@ -36,13 +36,19 @@ def build_contacts(deck, zones: list[ZoneState], dt_stable: float, warnings: lis
     stable step they allow."""
     index = {z.name: i for i, z in enumerate(zones)}
     out = []
-    for spec in deck.contacts:
+    for ci, spec in enumerate(deck.contacts):
         a, b = (index[n] for n in spec.parts)
         if zones[a].kind == "sph" and zones[b].kind == "sph":
             contact, dt_stable = particle_contact(spec, zones, a, b, dt_stable, warnings)
             out.append(contact)
             continue
         if {zones[a].kind, zones[b].kind} == {"fe", "sph"}:
+            fe = zones[a] if zones[a].kind == "fe" else zones[b]
+            phys = fe.physics.fe if isinstance(fe.physics, SubcycledFE) else fe.physics
+            if phys.conn.shape[1] != 8:  # the surface is made of the hexahedra's quadrilaterals
+                raise DeckError([deck.issue(f"contacts.{ci}.parts", list(spec.parts), (
+                    f"the contact of particles against an FE surface needs a part of hexahedra: {fe.name} "
+                    f"has element {phys.element} (its boundary triangles are not a contact surface yet)"))])
             out.append(surface_contact(deck, zones, a, b, dt_stable))
             continue
         body, target = (a, b) if zones[a].kind == "rigid" else (b, a)
@@ -151,6 +157,11 @@ def subcycle(deck, zones: list[ZoneState], couplings: list[CouplingState], presc
     if not coupled:
         return 1, n_steps, {}
     for zi in coupled:
+        if zones[zi].physics.element_layers > 1:  # the sub-zone would cut the nodal averages
+            raise DeckError([deck.issue("time.subcycling", True, (
+                f"part {zones[zi].name} has element {zones[zi].physics.element}, whose force reads "
+                "the nodally averaged volume change of the neighbouring elements: subcycling "
+                "splits the zone and is not supported with it"))])
         mat = zones[zi].physics.material
         if mat.n_state:
             raise DeckError([deck.issue("time.subcycling", True, (
