@@ -37,7 +37,7 @@ from arlequin.parallel.comm import world
 from arlequin.parallel.decompose import RANKS_FOLDER, NotDecomposable, decompose, refusals
 from arlequin.parallel.fields import RankFields
 from arlequin.results.fields import FieldWriter
-from arlequin.results.recorder import ENERGY_COLUMNS, Recorder, field_blocks
+from arlequin.results.recorder import BODY_COLUMNS, ENERGY_COLUMNS, Recorder, field_blocks
 from arlequin.results.summary import TMP_PREFIX, write_summary
 from arlequin.results.tables import (
     CSVTable,
@@ -280,7 +280,8 @@ def _opening_summary(deck, model) -> dict:
 
 
 def _open_writers(deck, model, out: Path, settings: dict, resume: dict | None = None, lead: bool = True) -> tuple:
-    """(fields.h5 writer or None, probes.csv table or None, energy.csv table); ``settings``, the
+    """(fields.h5 writer or None, probes.csv table or None, energy.csv table, bodies.csv table or
+    None: only where the deck has a rigid part and ``output.bodies`` is not null); ``settings``, the
     deck's effective settings, go into the fields file's metadata. With ``resume`` (a checkpoint's
     arrays) the files are reopened at the checkpoint's frame count and table lengths. In a
     decomposed run every rank writes its own fields (arlequin/parallel/fields.py) and only the
@@ -299,28 +300,34 @@ def _open_writers(deck, model, out: Path, settings: dict, resume: dict | None = 
                                     expected_frames=expected, resume_frames=at("frames"))
             else:
                 fields = FieldWriter(out, blocks, metadata, expected_frames=expected, resume_frames=at("frames"))
+        bodies = deck.output.bodies is not None and any(z.kind == "rigid" for z in model.zones)
         if not lead:
-            return fields, NullTable() if model.probes else None, NullTable()
+            return fields, NullTable() if model.probes else None, NullTable(), NullTable() if bodies else None
         probes_table = (CSVTable(out / "probes.csv", ["time", *[p.name for p in model.probes]],
                                  resume_at=at("probes.bytes")) if model.probes else None)
         energy_table = CSVTable(out / "energy.csv", ENERGY_COLUMNS, resume_at=at("energy.bytes"))
+        bodies_table = CSVTable(out / "bodies.csv", BODY_COLUMNS, resume_at=at("bodies.bytes")) if bodies else None
     except (ValueError, KeyError) as err:
         if resume is None:
             raise
         raise CheckpointError(f"the result files in {out} do not match the checkpoint: {err}") from err
-    return fields, probes_table, energy_table
+    return fields, probes_table, energy_table, bodies_table
 
 
 def _recorder(deck, model, writers) -> Recorder:
     """The solver's observer, sampling into ``writers`` on the deck's output schedules."""
-    fields, probes_table, energy_table = writers
+    fields, probes_table, energy_table, bodies_table = writers
     spec = deck.output.fields
+    energy_every = (deck.output.energy.every or 0.0) if deck.output.energy is not None else 0.0
+    bodies = deck.output.bodies
     return Recorder(
         model, probes_table, energy_table, fields,
         spec.every if spec is not None else 0.0,
         spec.variables if spec is not None else [],
         probe_every=min((p.every for p in deck.output.probes if p.every is not None), default=0.0),
-        energy_every=(deck.output.energy.every or 0.0) if deck.output.energy is not None else 0.0,
+        energy_every=energy_every,
+        bodies_table=bodies_table,
+        bodies_every=energy_every if bodies is None or bodies.every is None else bodies.every,
     )
 
 
@@ -403,7 +410,7 @@ def _peak_rss() -> int | None:
 
 # ---------------------------------------------------------------------------- restart, folder
 #: the files a run writes into its folder (globs); a fresh run removes those of an earlier one
-RESULT_FILES = ("summary.json", "probes.csv", "energy.csv", "extrema.csv", "crater.csv", "result.png", "fields.h5",
+RESULT_FILES = ("summary.json", "probes.csv", "energy.csv", "bodies.csv", "extrema.csv", "crater.csv", "result.png", "fields.h5",
                 "fields-[0-9]*.h5", "fields*.xdmf", f"{CHECKPOINT_PREFIX}*", f"{CHECKPOINT_TMP}*",
                 f"{TMP_PREFIX}*")
 

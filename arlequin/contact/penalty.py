@@ -8,16 +8,22 @@ For each particle at x_i = X_i + u_i with signed distance g_i = g(x_i) < 0 (insi
     F_body = -sum_i f_i         (on the body: equal and opposite, so momentum is conserved)
     E_c = sum_i 1/2 k_i g_i^2   (the penalty energy; f_i = -dE_c/dx_i, F_body = -dE_c/dtip)
 
-The force derives from E_c, which depends only on the relative position of particles and body
-(translation only), so the central-difference scheme conserves kinetic + internal + E_c as it
-does a strain energy.
+The force derives from E_c, which depends only on the relative position of particles and body,
+so the central-difference scheme conserves kinetic + internal + E_c as it does a strain energy.
+The moment on the body about its centre c is
+
+    M_body = -sum_i (x_i - c) x f_i    (= -dE_c/dtheta: rotating the body by dtheta about c moves
+                                        g_i by -n_i . (dtheta x (x_i - c)))
+
+which a rotating body's attitude step reads (arlequin/contact/attitude.py); a body that does
+not rotate reports it (bodies.csv) and absorbs it.
 
 Friction (regularised Coulomb)
 ------------------------------
 With ``friction`` mu > 0, a penetrating particle also takes the tangential force
 
     f_t,i = -c_i v_t,i,   c_i = min( mu |f_n,i| / sqrt(|v_t,i|^2 + v_reg^2),  m_i / (2 dt) ),
-    v_t,i = w_i - (w_i . n_i) n_i,   w_i = v_i - V   (the velocity relative to the body),
+    v_t,i = w_i - (w_i . n_i) n_i,   w_i = v_i - V - Omega x (x_i - c)   (relative to the body),
 
 and the body -f_t,i. Where |v_t| >> v_reg (sliding) |f_t| = mu |f_n| (1 - O(v_reg^2 / v_t^2));
 near sticking the force falls smoothly to zero with v_t (Oden & Martins 1985, CMAME 52, 527-634,
@@ -86,21 +92,28 @@ V_REG_FRACTION = 1e-3
 
 @njit(cache=True)
 def penalty_forces(X, u, mass, tip, axis, perp, code, params, centre, reach2, k_const, k_per_mass,
-                   f_int, out, p, nn, hit, hit_fn, hit_n):
+                   com, f_int, out, p, nn, hit, hit_fn, hit_n, hit_m):
     """Add the contact forces of one rigid body on the particles to their resisting force.
 
     f_int (n, 3) (N) is the resisting force (a = (F_ext - f_int)/m), so the force f_i on a
     particle enters as f_int_i -= f_i. k_i = k_const + k_per_mass m_i (N/m). ``centre`` (3,) and
-    ``reach2`` (m^2) are the broad-phase sphere. ``out`` (5,) receives
-    [E_c (J), sum f_i (3,) (N, = minus the force on the body), number of penetrating particles].
+    ``reach2`` (m^2) are the broad-phase sphere. ``out`` (8,) receives
+    [E_c (J), sum f_i (3,) (N, = minus the force on the body), number of penetrating particles,
+    sum (x_i - com) x f_i (3,) (N m, minus the moment on the body about its centre ``com``)].
     ``p``, ``nn`` (3,) are scratch (the point and the normal). The penetrating particles are
-    listed, in particle order, in ``hit`` (n,) int64, with |f_i| (N) in ``hit_fn`` (n,) and the
-    normal in ``hit_n`` (n, 3) (the first ``out[4]`` rows), for :func:`friction_forces`.
+    listed, in particle order, in ``hit`` (n,) int64, with |f_i| (N) in ``hit_fn`` (n,), the
+    normal in ``hit_n`` (n, 3) and (x_i - com) x f_i in ``hit_m`` (n, 3) (the first ``out[4]``
+    rows), for :func:`friction_forces` and the decomposed sum (arlequin/parallel/contact.py).
+    The moment's lever arm is the particle's position: the normal force's line of action
+    passes through it, so r x f is the moment -dE_c/dtheta of a rotation of the body.
     """
     e = 0.0
     sx = 0.0
     sy = 0.0
     sz = 0.0
+    mx = 0.0
+    my = 0.0
+    mz = 0.0
     count = 0
     for i in range(X.shape[0]):
         p[0] = X[i, 0] + u[i, 0]
@@ -130,41 +143,69 @@ def penalty_forces(X, u, mass, tip, axis, perp, code, params, centre, reach2, k_
         hit_n[count, 0] = nn[0]
         hit_n[count, 1] = nn[1]
         hit_n[count, 2] = nn[2]
+        rx = p[0] - com[0]
+        ry = p[1] - com[1]
+        rz = p[2] - com[2]
+        hit_m[count, 0] = ry * fz - rz * fy
+        hit_m[count, 1] = rz * fx - rx * fz
+        hit_m[count, 2] = rx * fy - ry * fx
+        mx += hit_m[count, 0]
+        my += hit_m[count, 1]
+        mz += hit_m[count, 2]
         count += 1
     out[0] = e
     out[1] = sx
     out[2] = sy
     out[3] = sz
     out[4] = count
+    out[5] = mx
+    out[6] = my
+    out[7] = mz
 
 
 @njit(cache=True)
-def friction_forces(hit, hit_fn, hit_n, count, v, mass, vb, mu, v_reg, cap, f_int, ft,
-                    prev, prev_ft, prev_count, out):
+def friction_forces(hit, hit_fn, hit_n, count, X, u, v, mass, vb, omega, com, mu, v_reg, cap, f_int, ft,
+                    prev, prev_ft, prev_count, out, hit_mt):
     """Add the regularised Coulomb forces (module docstring) on the ``count`` particles listed
     by :func:`penalty_forces` to their resisting force f_int (n, 3) (N).
 
-    v (n, 3) (m/s) the particles' and vb (3,) the body's velocities (v^{n+1/2}); mass (n,) kg;
-    mu (-), v_reg (m/s), cap = 1 / (2 dt) (1/s). ``ft`` (n, 3) receives the force on each listed
-    particle (row s for particle hit[s]). ``prev`` (prev_count,) int64 and ``prev_ft`` are the
-    list and forces of the previous evaluation. ``out`` (4,) receives [sum f_t (3,) (N, minus
-    the force on the body), D (W)], D = -1/2 sum_i (f_t,i^prev + f_t,i) . (v_i - vb), the
-    trapezoid rate of dissipation over the step just taken.
+    X, u (n, 3) (m) the particles' reference positions and displacements; v (n, 3) (m/s) the
+    particles' velocities, vb (3,) the body's centre velocity and omega (3,) its angular velocity
+    (rad/s; zeros for a body that does not rotate) at t^{n+1/2}, ``com`` (3,) its centre (m):
+    the body's velocity at x_i is vb + omega x (x_i - com); mass (n,) kg; mu (-), v_reg (m/s),
+    cap = 1 / (2 dt) (1/s). ``ft`` (n, 3) receives the force on each listed particle (row s for
+    particle hit[s]) and ``hit_mt`` (n, 3) its moment (x_i - com) x f_t. ``prev``
+    (prev_count,) int64 and ``prev_ft`` are the list and forces of the previous evaluation.
+    ``out`` (7,) receives [sum f_t (3,) (N, minus the force on the body), D (W), sum (x_i - com)
+    x f_t (3,) (N m, minus the moment on the body)], D = -1/2 sum_i (f_t,i^prev + f_t,i) . w_i,
+    w_i the velocity relative to the body, the trapezoid rate of dissipation over the step just
+    taken.
     """
     p_old = 0.0
     for s in range(prev_count):
         i = prev[s]
-        p_old += (prev_ft[s, 0] * (v[i, 0] - vb[0]) + prev_ft[s, 1] * (v[i, 1] - vb[1])
-                  + prev_ft[s, 2] * (v[i, 2] - vb[2]))
+        rx = X[i, 0] + u[i, 0] - com[0]
+        ry = X[i, 1] + u[i, 1] - com[1]
+        rz = X[i, 2] + u[i, 2] - com[2]
+        wx = v[i, 0] - (vb[0] + (omega[1] * rz - omega[2] * ry))
+        wy = v[i, 1] - (vb[1] + (omega[2] * rx - omega[0] * rz))
+        wz = v[i, 2] - (vb[2] + (omega[0] * ry - omega[1] * rx))
+        p_old += prev_ft[s, 0] * wx + prev_ft[s, 1] * wy + prev_ft[s, 2] * wz
     p_new = 0.0
     sx = 0.0
     sy = 0.0
     sz = 0.0
+    mx = 0.0
+    my = 0.0
+    mz = 0.0
     for s in range(count):
         i = hit[s]
-        wx = v[i, 0] - vb[0]
-        wy = v[i, 1] - vb[1]
-        wz = v[i, 2] - vb[2]
+        rx = X[i, 0] + u[i, 0] - com[0]
+        ry = X[i, 1] + u[i, 1] - com[1]
+        rz = X[i, 2] + u[i, 2] - com[2]
+        wx = v[i, 0] - (vb[0] + (omega[1] * rz - omega[2] * ry))
+        wy = v[i, 1] - (vb[1] + (omega[2] * rx - omega[0] * rz))
+        wz = v[i, 2] - (vb[2] + (omega[0] * ry - omega[1] * rx))
         wn = wx * hit_n[s, 0] + wy * hit_n[s, 1] + wz * hit_n[s, 2]
         tx = wx - wn * hit_n[s, 0]
         ty = wy - wn * hit_n[s, 1]
@@ -183,11 +224,20 @@ def friction_forces(hit, hit_fn, hit_n, count, v, mass, vb, mu, v_reg, cap, f_in
         sx += fx
         sy += fy
         sz += fz
+        hit_mt[s, 0] = ry * fz - rz * fy
+        hit_mt[s, 1] = rz * fx - rx * fz
+        hit_mt[s, 2] = rx * fy - ry * fx
+        mx += hit_mt[s, 0]
+        my += hit_mt[s, 1]
+        mz += hit_mt[s, 2]
         p_new += fx * wx + fy * wy + fz * wz
     out[0] = sx
     out[1] = sy
     out[2] = sz
     out[3] = -0.5 * (p_old + p_new)
+    out[4] = mx
+    out[5] = my
+    out[6] = mz
 
 
 def friction_settings(spec, zones, target: int, dt_stable: float, label: str, warnings: list) -> dict:
@@ -214,9 +264,9 @@ def friction_settings(spec, zones, target: int, dt_stable: float, label: str, wa
 
 
 #: bytes per target point of a :class:`RigidContact`'s per-particle lists (``_lists``: the
-#: touching points, their normal forces and normals, the last evaluation's, and the friction
-#: forces of two evaluations), the memory estimate's (arlequin/model/resources.py)
-LIST_BYTES_PER_POINT = 8 + 8 + 24 + 8 + 24 + 24
+#: touching points, their normal forces and normals, the last evaluation's, the friction
+#: forces of two evaluations, and the moments of the normal and friction forces), the memory estimate's (arlequin/model/resources.py)
+LIST_BYTES_PER_POINT = 8 + 8 + 24 + 8 + 24 + 24 + 24 + 24
 
 
 @dataclass
@@ -248,12 +298,14 @@ class RigidContact:
     def __post_init__(self):
         if self.friction > 0.0 and not (self.v_reg > 0.0 and self.cap > 0.0):
             raise ValueError(f"contact {self.name}: friction needs v_reg > 0 and cap > 0")
-        self._out = np.zeros(5)
-        self._fout = np.zeros(4)
+        self._out = np.zeros(8)
+        self._fout = np.zeros(7)
         self._p = np.zeros(3)
         self._n = np.zeros(3)
         self.force_on_body = np.zeros(3)
         self.friction_force = np.zeros(3)
+        #: the contact moment on the body about its centre (N m), friction included
+        self.moment_on_body = np.zeros(3)
         self._n_target = -1  # the per-particle lists, sized at the first evaluation
         self._prev_count = 0
 
@@ -266,6 +318,8 @@ class RigidContact:
         self._hit = np.zeros(n, dtype=np.int64)
         self._hit_fn = np.zeros(n)
         self._hit_n = np.zeros((n, 3))
+        self._hit_m = np.zeros((n, 3))
+        self._hit_mt = np.zeros((n, 3))
         self._prev = np.zeros(n, dtype=np.int64)
         self._ft = np.zeros((n, 3))
         self._prev_ft = np.zeros((n, 3))
@@ -274,35 +328,41 @@ class RigidContact:
 
     def apply(self, zones) -> None:
         """Add the contact forces at the current positions (and, with friction, the current
-        velocities) to both zones' f_int."""
+        velocities) to both zones' f_int, and the moment about the body's centre to its
+        ``physics.moment``."""
         zb, zt = zones[self.body], zones[self.target]
         if self._n_target != zt.n:
             self._lists(zt.n)
         rb = zb.physics
-        tip = zb.X[0] + zb.u[0]
-        centre, radius = rb.bounding_sphere(tip)
+        tip, axis, perp = rb.pose(zb.u[0])
+        com = rb.centre(zb.u[0])
+        centre, radius = rb.bounding_sphere(tip, axis)
         # the positions are the current ones: the margin only guards round-off at the sphere
         reach = radius + zt.spacing
-        penalty_forces(zt.X, zt.u, zt.mass, tip, rb.axis, rb.perp, rb.shape.code, rb.shape.params,
-                       centre, reach * reach, self.k_const, self.k_per_mass, zt.f_int, self._out,
-                       self._p, self._n, self._hit, self._hit_fn, self._hit_n)
+        penalty_forces(zt.X, zt.u, zt.mass, tip, axis, perp, rb.shape.code, rb.shape.params,
+                       centre, reach * reach, self.k_const, self.k_per_mass, com, zt.f_int, self._out,
+                       self._p, self._n, self._hit, self._hit_fn, self._hit_n, self._hit_m)
         self.energy = float(self._out[0])
         self.count = int(self._out[4])
         # the body's resisting force is the sum of the particle forces (minus the force on it)
         zb.f_int[0] += self._out[1:4]
         self.force_on_body[:] = -self._out[1:4]
+        self.moment_on_body[:] = -self._out[5:8]
         if self.friction > 0.0:
-            friction_forces(self._hit, self._hit_fn, self._hit_n, self.count, zt.v, zt.mass, zb.v[0],
-                            self.friction, self.v_reg, self.cap, zt.f_int, self._ft, self._prev,
-                            self._prev_ft, self._prev_count, self._fout)
+            omega = rb.angular_velocity_half()
+            friction_forces(self._hit, self._hit_fn, self._hit_n, self.count, zt.X, zt.u, zt.v, zt.mass, zb.v[0],
+                            omega, com, self.friction, self.v_reg, self.cap, zt.f_int, self._ft, self._prev,
+                            self._prev_ft, self._prev_count, self._fout, self._hit_mt)
             zb.f_int[0] += self._fout[:3]
             self.friction_force[:] = -self._fout[:3]
             self.force_on_body -= self._fout[:3]
+            self.moment_on_body -= self._fout[4:7]
             self.friction_power = float(self._fout[3])
             # this evaluation's list and forces are the previous ones of the next
             self._prev[: self.count] = self._hit[: self.count]
             self._ft, self._prev_ft = self._prev_ft, self._ft
             self._prev_count = self.count
+        rb.moment += self.moment_on_body
         self.peak_force = max(self.peak_force, float(np.linalg.norm(self.force_on_body)))
 
     #: the arrays of :meth:`state_arrays` (with friction, also ``friction_index`` and

@@ -3,11 +3,14 @@
 A rigid part is carried by the solver as a zone of **one point**, the body's reference point
 (the nose tip for every shape, see below): ``X (1, 3)`` its reference position, ``u, v, a (1, 3)``
 its displacement (m), velocity at t^{n-1/2} (m/s) and acceleration (m/s^2), ``mass (1,)`` (kg).
-The same leapfrog kernels as the deformable zones advance it, so its kinetic energy and momentum
-enter the balance with no special case. This first version is **translation only**: the body
-neither rotates nor has an inertia tensor (its attitude is held fixed, which is exact for a normal
-impact on a symmetric target and absorbs any torque of an oblique one; angular momentum is not
-conserved then).
+The same leapfrog kernels as the deformable zones advance its translation: ``u`` is the
+displacement of the body's centre of mass (every point's, when the body does not rotate), so its
+kinetic energy and momentum enter the balance with no special case. A body with ``rotation:
+free`` also turns (six degrees of freedom): its attitude q (a unit quaternion), angular momentum
+and contact moment are this module's :class:`RigidBody` arrays, stepped by
+:mod:`arlequin.contact.attitude`; the nose tip is then X[0] + u + R(q) d - d, d = tip0 - centre0.
+A body that does not rotate (``rotation: fixed``, or held by its symmetry planes) keeps
+tip = X[0] + u, the translation-only arithmetic of the first version to the bit.
 
 Body frame and shapes
 ---------------------
@@ -31,6 +34,17 @@ profile (the axis itself is no surface). Shapes (a = d/2):
   L_n <= zeta <= L. The boundary pieces are the arc (where the radial projection from C falls on
   it: zeta <= L_n, r >= 0), the tip point, the shank segment and the base segment. crh = 1/2 is
   the hemispherical nose.
+* plane (a wall), point p0 and unit normal n (out of the wall): the half-space (x - p0) . n < 0;
+  tip = p0 and axis = n, so zeta = -(x - p0) . n and g = -zeta, n_out = n (exact). It has no
+  mass or inertia of its own: a plane is always held (``fixed: true``).
+
+Inertia (about the centre of mass, kg m^2; a = axis, the tensor I_t (1 - a a^T) + I_a a a^T):
+sphere I_a = I_t = 2/5 m R^2; cylinder I_a = m a^2 / 2, I_t = m (a^2/4 + L^2/12); the ogive (any
+solid of revolution of profile r(zeta)) by integration over its slices of density rho = m / V,
+
+    I_a = rho int pi r^4 / 2 dzeta,   I_t = rho int (pi r^4 / 4 + pi r^2 (zeta - zeta_c)^2) dzeta,
+
+Gauss-Legendre (64 points) over the nose, closed forms over the cylindrical shank.
 
 The signed distance g (m, < 0 inside) is the distance to the nearest of those pieces; the outward
 normal n = +-(p - q)/|p - q| (q the nearest point), i.e. grad g, or the piece's own normal when p
@@ -46,8 +60,11 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-SPHERE, OGIVE, CYLINDER = 0, 1, 2
-SHAPE_CODES = {"sphere": SPHERE, "ogive": OGIVE, "cylinder": CYLINDER}
+from arlequin.contact.attitude import ABOUT_AXIS, FREE, HELD, rotation_matrix, rotation_step, spatial_inverse_times
+from arlequin.model.zone import copy_into
+
+SPHERE, OGIVE, CYLINDER, PLANE = 0, 1, 2, 3
+SHAPE_CODES = {"sphere": SPHERE, "ogive": OGIVE, "cylinder": CYLINDER, "plane": PLANE}
 
 
 # ----------------------------------------------------------------------------- kernels
@@ -76,9 +93,14 @@ def _segment(pz, pr, az, ar, bz, br, best):
 def profile_distance(zeta, r, code, params, out):
     """Signed distance of the meridian point (zeta, r >= 0) to a shape's profile.
 
-    ``params``: sphere [R]; cylinder [a, L]; ogive [a, L, L_n, b = R - a, R] (m).
+    ``params``: sphere [R]; cylinder [a, L]; ogive [a, L, L_n, b = R - a, R] (m); plane none.
     ``out`` (3,) receives [g, n_zeta, n_r]: g (m, < 0 inside) and the outward unit normal.
     """
+    if code == PLANE:  # the wall is zeta >= 0 (behind its point): g = -zeta, n along -zeta
+        out[0] = -zeta
+        out[1] = -1.0
+        out[2] = 0.0
+        return
     if code == SPHERE:
         rad = params[0]
         dz = zeta - rad
@@ -195,15 +217,15 @@ class Shape:
     Attributes
     ----------
     kind : str
-        ``sphere``, ``cylinder`` or ``ogive``.
+        ``sphere``, ``cylinder``, ``ogive`` or ``plane``.
     code : int
         Kernel code (:data:`SHAPE_CODES`).
     params : (k,) float64, m
         Kernel parameters (see :func:`profile_distance`).
     length : float, m
-        Extent along the axis (2R for a sphere).
+        Extent along the axis (2R for a sphere; 0 for a plane, which is unbounded).
     radius : float, m
-        Largest distance from the axis (a, or R for a sphere).
+        Largest distance from the axis (a, or R for a sphere; 0 for a plane).
     """
 
     kind: str
@@ -231,9 +253,21 @@ class Shape:
         return cls("ogive", OGIVE, np.array([a, max(length, ln), ln, rad - a, rad], dtype=np.float64), max(length, ln), a)
 
     @classmethod
+    def plane(cls) -> Shape:
+        """A wall: the half-space behind its point along its normal (the body's tip and axis)."""
+        return cls("plane", PLANE, np.zeros(1), 0.0, 0.0)
+
+    @property
+    def bounded(self) -> bool:
+        """False for a plane (no volume, mass, inertia or bounding sphere)."""
+        return self.code != PLANE
+
+    @classmethod
     def from_spec(cls, spec) -> Shape:
         """From a deck ShapeSpec."""
         kind = spec.kind
+        if kind == "plane":
+            return cls.plane()
         if kind == "sphere":
             return cls.sphere(float(spec.sphere.radius))
         if kind == "cylinder":
@@ -283,6 +317,29 @@ class Shape:
     def volume(self) -> float:
         """Volume (m^3)."""
         return self._moments()[0]
+
+    def principal_inertia(self, mass: float) -> tuple[float, float]:
+        """(I_a, I_t) (kg m^2): the moments of inertia about the axis and about a transverse axis
+        through the centroid of the solid of ``mass`` (kg) (module docstring)."""
+        if self.code == PLANE:
+            raise ValueError("a plane has no inertia")
+        if self.code == SPHERE:
+            rad = float(self.params[0])
+            i = 0.4 * mass * rad * rad
+            return i, i
+        a, length, ln = self.radius, self.length, self.nose_length
+        rho = mass / self.volume
+        zc = self.centroid_depth
+        shank = length - ln
+        i_a = rho * math.pi * a**4 / 2.0 * shank
+        i_t = rho * (math.pi * a**4 / 4.0 * shank + math.pi * a * a * ((length - zc) ** 3 - (ln - zc) ** 3) / 3.0)
+        if ln > 0.0:
+            x, w = np.polynomial.legendre.leggauss(64)
+            z = 0.5 * ln * (x + 1.0)
+            r2 = self.profile_radius(z) ** 2
+            i_a += rho * 0.5 * ln * float(w @ (math.pi * r2 * r2 / 2.0))
+            i_t += rho * 0.5 * ln * float(w @ (math.pi * r2 * r2 / 4.0 + math.pi * r2 * (z - zc) ** 2))
+        return i_a, i_t
 
     @property
     def centroid_depth(self) -> float:
@@ -376,7 +433,8 @@ def perpendicular(axis: np.ndarray) -> np.ndarray:
 
 # ----------------------------------------------------------------------------- the body
 class RigidBody:
-    """The physics of a rigid zone: its shape and attitude (the state is the zone's arrays).
+    """The physics of a rigid zone: its shape, attitude and rotation (its translation is the
+    zone's arrays: u is the centre of mass's displacement).
 
     It implements the zone interface :class:`arlequin.model.zone.ZonePhysics` (no internal
     force, no stored energy, no stable-step limit of its own, no field but zeros); its fields
@@ -386,29 +444,71 @@ class RigidBody:
     ----------
     shape : Shape
     axis, perp : (3,) float64
-        Unit nose direction and a unit vector normal to it.
+        Unit nose direction and a unit vector normal to it, at t = 0 (the body frame's).
     tip0 : (3,) float64, m
         Nose tip at t = 0 (the zone's reference point X[0]).
+    centre0 : (3,) float64, m
+        Centre of mass at t = 0 (the centroid).
     full_mass : float, kg
-        The whole body's mass (the zone's mass is the modelled share under symmetry planes).
+        The whole body's mass (the zone's mass is the modelled share under symmetry planes);
+        1 kg, nominal, for a plane (always held: its mass enters nothing).
+    full_inertia : (3, 3) float64, kg m^2
+        The whole body's inertia tensor about its centre, global axes at t = 0 (None: a plane).
+    J, J_inv : (3, 3) float64
+        The modelled share's inertia tensor (body frame, kg m^2) and its inverse.
+    mode : int
+        :data:`arlequin.contact.attitude.HELD`, ``FREE`` or ``ABOUT_AXIS`` (then ``spin_axis``).
+    q : (4,) float64
+        Unit quaternion (w, x, y, z) at t^n, body frame -> space (1, 0, 0, 0 at t = 0).
+    L : (3,) float64, kg m^2/s
+        Spatial angular momentum of the modelled share about the centre at t^{n-1/2}.
+    moment : (3,) float64, N m
+        Contact moment about the centre at t^n (the contacts add to it after internal_forces).
+    held : bool
+        ``fixed: true``: neither translates nor rotates.
     """
 
     #: what the zone's one point is called in messages (zone interface)
     point_name = "body"
 
-    def __init__(self, shape: Shape, axis, tip0, full_mass: float):
+    def __init__(self, shape: Shape, axis, tip0, full_mass: float, inertia=None, angular_velocity=(0.0, 0.0, 0.0),
+                 rotation: str = "fixed", held: bool = False):
         self.shape = shape
         ax = np.asarray(axis, dtype=np.float64)
         self.axis = ax / np.linalg.norm(ax)
         self.perp = perpendicular(self.axis)
         self.tip0 = np.asarray(tip0, dtype=np.float64)
         self.full_mass = float(full_mass)
+        self.held = bool(held)
+        self.centre0 = self.tip0 - shape.centroid_depth * self.axis if shape.bounded else self.tip0.copy()
+        self._d0 = self.tip0 - self.centre0
+        if inertia is None and shape.bounded:
+            i_a, i_t = shape.principal_inertia(self.full_mass)
+            inertia = i_t * (np.eye(3) - np.outer(self.axis, self.axis)) + i_a * np.outer(self.axis, self.axis)
+        self.full_inertia = None if inertia is None else np.asarray(inertia, dtype=np.float64).reshape(3, 3)
+        self.omega0 = np.asarray(angular_velocity, dtype=np.float64).reshape(3)
+        self.mode = FREE if (rotation == "free" and not self.held and shape.bounded) else HELD
+        self.spin_axis = np.zeros(3)
+        self.q = np.array([1.0, 0.0, 0.0, 0.0])
+        self.L = np.zeros(3)
+        self.moment = np.zeros(3)
+        self.iterations = 0  # fixed-point iterations of the last drift
+        self._work = np.zeros(32)
+        self._share = 1.0
+        self.J = np.eye(3) if self.full_inertia is None else self.full_inertia.copy()
+        self.J_inv = np.eye(3)  # a plane's stand-ins: a held body never reads them
+        self.set_share(1.0)
         self._surface: tuple[np.ndarray, np.ndarray] | None = None  # made on first use
 
     @classmethod
-    def from_spec(cls, spec, density: float) -> RigidBody:
-        """From a deck RigidPartSpec: ``mass`` if given, else density x volume; ``tip`` or ``centre``."""
+    def from_spec(cls, spec, density: float | None) -> RigidBody:
+        """From a deck RigidPartSpec: ``mass`` if given, else density x volume; ``tip`` or
+        ``centre`` (a plane: its ``point`` and ``normal``); ``inertia`` if given, else the shape's."""
         shape = Shape.from_spec(spec.shape)
+        if not shape.bounded:
+            plane = spec.shape.plane
+            normal = np.asarray([float(c) for c in plane.normal])
+            return cls(shape, normal / np.linalg.norm(normal), [float(c) for c in plane.point], 1.0, held=True)
         axis = np.asarray([float(c) for c in spec.axis])
         axis = axis / np.linalg.norm(axis)
         mass = float(spec.mass) if spec.mass is not None else density * shape.volume
@@ -416,15 +516,90 @@ class RigidBody:
             tip = np.asarray([float(c) for c in spec.tip])
         else:
             tip = np.asarray([float(c) for c in spec.centre]) + shape.centroid_depth * axis
-        return cls(shape, axis, tip, mass)
+        inertia = None if spec.inertia is None else inertia_tensor(spec.inertia)
+        return cls(shape, axis, tip, mass, inertia, [float(c) for c in spec.angular_velocity], spec.rotation,
+                   spec.fixed)
 
-    def bounding_sphere(self, tip: np.ndarray) -> tuple[np.ndarray, float]:
-        """(centre (3,), radius) of a sphere holding the body whose tip is at ``tip``."""
+    # ------------------------------------------------------------------ rotation
+    @property
+    def rotates(self) -> bool:
+        """Whether the stepper advances the attitude (free, or about one axis)."""
+        return self.mode != HELD
+
+    def set_share(self, share: float) -> None:
+        """The modelled share of the body (1/2 per symmetry plane through it): J = share x the
+        full inertia, L^{-1/2} = J omega0."""
+        self._share = float(share)
+        if self.full_inertia is None:
+            return
+        self.J = self._share * self.full_inertia
+        self.J_inv = np.linalg.inv(self.J)
+        self.L[:] = self.J @ self.omega0
+
+    def restrict(self, mode: int, axis=None) -> None:
+        """Hold the rotation (``HELD``) or keep only the turn about the unit spatial ``axis``
+        (``ABOUT_AXIS``): a symmetry plane's (arlequin/model/constraints.py); L projected on it."""
+        self.mode = mode
+        if mode == HELD:
+            self.L[:] = 0.0
+        elif mode == ABOUT_AXIS:
+            self.spin_axis[:] = np.asarray(axis, dtype=np.float64)
+            self.L[:] = (self.L @ self.spin_axis) * self.spin_axis
+
+    def advance_rotation(self, dt_kick: float, dt: float) -> None:
+        """L^{n+1/2} = L^{n-1/2} + dt^n M^n, then the drift of q over dt^{n+1/2}
+        (:func:`arlequin.contact.attitude.rotation_step`)."""
+        self.iterations = rotation_step(self.q, self.L, self.moment, self.J, self.J_inv, self.mode,
+                                        self.spin_axis, dt_kick, dt, self._work)
+
+    def angular_velocity(self, dt_half: float) -> np.ndarray:
+        """omega^n = I(q^n)^-1 L^n (rad/s), L^n = L^{n-1/2} + dt^{n-1/2}/2 M^n (as v^n)."""
+        out = np.zeros(3)
+        if self.mode != HELD:
+            spatial_inverse_times(self.q, self.J_inv, self.L + 0.5 * dt_half * self.moment, out, self._work)
+        return out
+
+    def angular_velocity_half(self) -> np.ndarray:
+        """omega^{n+1/2} = I(q)^-1 L^{n+1/2} (rad/s) after the step's kick (the friction's body
+        velocity, arlequin/contact/penalty.py); zeros when the body does not rotate."""
+        out = np.zeros(3)
+        if self.mode != HELD:
+            spatial_inverse_times(self.q, self.J_inv, self.L, out, self._work)
+        return out
+
+    def rotational_energy(self, dt_kick: float) -> float:
+        """K_rot^n = 1/2 L^{n-1/2} . I(q^n)^-1 L^{n+1/2} (J), the leapfrog product (0 when held)."""
+        if self.mode == HELD:
+            return 0.0
+        omega = np.zeros(3)
+        spatial_inverse_times(self.q, self.J_inv, self.L + dt_kick * self.moment, omega, self._work)
+        return 0.5 * float(self.L @ omega)
+
+    def pose(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(tip, axis, perp) (3,) each, at the centre displacement u (3,) and the attitude q: for a
+        body that does not rotate, (tip0 + u, axis, perp) (the translation-only arithmetic)."""
+        if self.mode == HELD:
+            return self.tip0 + u, self.axis, self.perp
+        R = np.empty((3, 3))
+        rotation_matrix(self.q, R)
+        return self.tip0 + u + (R @ self._d0 - self._d0), R @ self.axis, R @ self.perp
+
+    def centre(self, u: np.ndarray) -> np.ndarray:
+        """The centre of mass (3,) (m) at the displacement u (3,)."""
+        return self.centre0 + u
+
+    def bounding_sphere(self, tip: np.ndarray, axis: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+        """(centre (3,), radius) of a sphere holding the body whose tip is at ``tip`` (nose along
+        ``axis``, default the initial one); radius inf for a plane."""
+        if not self.shape.bounded:
+            return tip, math.inf
         half = 0.5 * self.shape.length
-        return tip - half * self.axis, math.sqrt(half * half + self.shape.radius**2)
+        axis = self.axis if axis is None else axis
+        return tip - half * axis, math.sqrt(half * half + self.shape.radius**2)
 
     def signed_distance(self, points: np.ndarray, tip: np.ndarray | None = None):
-        """(g (m,), n (m, 3)): signed distance (m) and outward normal of each point (m, 3)."""
+        """(g (m,), n (m, 3)): signed distance (m) and outward normal of each point (m, 3), the
+        body at its initial attitude with its tip at ``tip`` (default tip0)."""
         points = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
         tip = self.tip0 if tip is None else np.asarray(tip, dtype=np.float64)
         g = np.empty(points.shape[0])
@@ -434,8 +609,10 @@ class RigidBody:
 
     # ------------------------------------------------------------------ the zone interface
     def internal_forces(self, u, v, dt, f_int) -> None:
-        """No internal force (the contact forces are added to f_int after this call)."""
+        """No internal force (the contact forces and moments are added to f_int and
+        :attr:`moment` after this call)."""
         f_int[:] = 0.0
+        self.moment[:] = 0.0
 
     def kick_external(self, f_ext) -> None:
         """The kick uses the external forces as they are."""
@@ -491,9 +668,20 @@ class RigidBody:
     def sizes(self) -> dict[str, int]:
         return {"rigid_bodies": 1}
 
+    #: the arrays of :meth:`state_arrays`
+    STATE = ("q", "L", "moment")
+
     def state_arrays(self) -> dict[str, np.ndarray]:
-        """Nothing: the body's motion is its ZoneState's (zone interface)."""
-        return {}
+        """The attitude q, the angular momentum L^{n-1/2} and the moment M^n (the next kick's);
+        the translation is the ZoneState's (zone interface)."""
+        return {k: getattr(self, k) for k in self.STATE}
 
     def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
-        """Nothing to restore (zone interface)."""
+        """Restore :meth:`state_arrays` in place (zone interface)."""
+        copy_into(self, arrays, self.STATE, "rigid body")
+
+
+def inertia_tensor(given) -> np.ndarray:
+    """(3, 3) from a deck ``inertia``: three principal moments along x, y, z, or a full tensor."""
+    a = np.asarray(given, dtype=np.float64)
+    return np.diag(a) if a.shape == (3,) else a.reshape(3, 3)

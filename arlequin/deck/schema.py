@@ -126,6 +126,7 @@ __all__ = [
     "CylinderShapeSpec",
     "CylinderSpec",
     "Deck",
+    "BodiesSpec",
     "EnergySpec",
     "ExtremumSpec",
     "FEPartSpec",
@@ -856,19 +857,28 @@ class CylinderShapeSpec(Spec):
     length: PositiveLength
 
 
-_SHAPE_KINDS = ("ogive", "sphere", "cylinder")
+class PlaneShapeSpec(Spec):
+    """A rigid wall: the half-space behind ``point`` (m) along the unit ``normal`` (out of the
+    wall, towards the parts it stops)."""
+
+    point: Point
+    normal: Direction
+
+
+_SHAPE_KINDS = ("ogive", "sphere", "cylinder", "plane")
 
 
 class ShapeSpec(Spec):
-    """A rigid body's shape: exactly one of ``ogive``, ``sphere``, ``cylinder``."""
+    """A rigid body's shape: exactly one of ``ogive``, ``sphere``, ``cylinder``, ``plane``."""
 
     ogive: OgiveSpec | None = None
     sphere: SphereShapeSpec | None = None
     cylinder: CylinderShapeSpec | None = None
+    plane: PlaneShapeSpec | None = None
 
     @property
     def kind(self) -> str:
-        """ogive | sphere | cylinder."""
+        """ogive | sphere | cylinder | plane."""
         return _which(self, _SHAPE_KINDS)
 
     @model_validator(mode="after")
@@ -879,26 +889,88 @@ class ShapeSpec(Spec):
         return self
 
 
+AngularVelocity = quantity("angular_velocity")
+Inertia = quantity("inertia")
+AngularVelocityVector = Annotated[tuple[AngularVelocity, AngularVelocity, AngularVelocity],
+                                  _vector(3, "angular velocities")]
+
+
+def _inertia(value):
+    """``inertia``: three principal moments [Ixx, Iyy, Izz] or a symmetric 3 x 3 tensor (kg m^2,
+    global axes at t = 0, about the centre of mass), positive definite."""
+    rule = "must be three principal moments [Ixx, Iyy, Izz] or a 3 x 3 tensor (kg m^2)"
+    if not isinstance(value, (list, tuple)):
+        raise fail(rule, value)
+    full = len(value) == 3 and all(isinstance(r, (list, tuple)) for r in value)
+    if full:
+        if any(len(r) != 3 for r in value):
+            raise fail(rule, value)
+        flat = [x for r in value for x in r]
+    elif len(value) == 3 and not any(isinstance(r, (list, tuple)) for r in value):
+        flat = list(value)
+    else:
+        raise fail(rule, value)
+    try:
+        numbers = [to_si(x, "inertia") for x in flat]
+    except UnitError as err:
+        raise fail(f"{rule}: {err}", value) from None
+    a = np.diag(numbers) if not full else np.asarray(numbers).reshape(3, 3)
+    if full and not np.allclose(a, a.T, rtol=1e-12, atol=0.0):
+        raise fail("must be a symmetric tensor", value)
+    eig = np.linalg.eigvalsh(0.5 * (a + a.T))
+    if not eig[0] > 0.0:
+        raise fail("must be positive definite (every principal moment > 0)", value)
+    # a body's principal moments obey the triangle inequality I1 + I2 >= I3 (mass at r^2 >= 0)
+    if eig[0] + eig[1] < eig[2] * (1.0 - 1e-9):
+        raise fail(f"breaks the triangle inequality of principal moments ({eig[0]:.4g} + {eig[1]:.4g} "
+                   f"< {eig[2]:.4g}): no body has them", value)
+    return tuple(numbers)
+
+
 class RigidPartSpec(Spec):
-    """A rigid body: position by ``tip`` (nose tip) or ``centre`` (centroid), exactly one.
+    """A rigid body: position by ``tip`` (nose tip) or ``centre`` (centroid), exactly one; a
+    plane (a wall) by its own ``point`` and ``normal`` instead, and always ``fixed: true``.
 
     ``mass`` (kg) overrides density x volume and is the full body's mass even in a symmetric
-    model. ``axis`` is the direction the nose points.
+    model. ``axis`` is the direction the nose points. ``fixed: true`` holds the body in place
+    (no translation, no rotation). ``rotation: free`` (the default) lets it turn about its centre
+    of mass (``angular_velocity`` rad/s at t = 0, ``inertia`` kg m^2 from the shape unless given:
+    three principal moments along x, y, z or a full tensor, global axes, about the centre);
+    ``fixed`` translates it only.
     """
 
     kind: Literal["rigid"]
-    material: Name
+    material: Name | None = None
     shape: ShapeSpec
     mass: PositiveMass | None = None
     tip: Point | None = None
     centre: Point | None = None
     axis: Direction = (0.0, 0.0, -1.0)
     velocity: VelocityVector = (0.0, 0.0, 0.0)
+    fixed: flag() = False
+    rotation: choice("free", "fixed") = "free"
+    angular_velocity: AngularVelocityVector = (0.0, 0.0, 0.0)
+    inertia: Annotated[tuple, PlainValidator(_inertia)] | None = None
 
     @model_validator(mode="after")
     def _check(self):
         problems = Problems()
-        _exactly_one(self, ("tip", "centre"), problems)
+        if self.shape.kind == "plane":
+            for key in ("tip", "centre", "mass", "inertia"):
+                if getattr(self, key) is not None:
+                    problems.add(key, "a plane has none (its shape gives point and normal)", getattr(self, key))
+            if not self.fixed:
+                problems.add("fixed", "a plane (a wall) has no mass: it must be fixed: true", self.fixed)
+        else:
+            _exactly_one(self, ("tip", "centre"), problems)
+            if self.material is None:
+                problems.add("material", "a rigid body needs a material (its density) unless it is a plane")
+        if self.fixed:
+            for key in ("velocity", "angular_velocity"):
+                if any(c != 0.0 for c in getattr(self, key)):
+                    problems.add(key, "a fixed body does not move: give none", list(getattr(self, key)))
+        elif self.rotation == "fixed" and any(c != 0.0 for c in self.angular_velocity):
+            problems.add("angular_velocity", "needs rotation: free", list(self.angular_velocity))
         problems.raise_any()
         return self
 
@@ -1204,6 +1276,13 @@ class EnergySpec(Spec):
     every: PositiveTime | None = None
 
 
+class BodiesSpec(Spec):
+    """Rigid-body rows (bodies.csv): one every ``every`` s (None: on the energy rows' schedule).
+    Written only where the deck has a rigid part."""
+
+    every: PositiveTime | None = None
+
+
 class CraterSpec(Spec):
     """Crater measures of an impact on SPH part ``target`` by rigid part ``projectile``."""
 
@@ -1227,6 +1306,7 @@ class OutputSpec(Spec):
     probes: tuple[ProbeSpec, ...] = ()
     extrema: tuple[ExtremumSpec, ...] = ()
     energy: EnergySpec = EnergySpec()
+    bodies: BodiesSpec | None = BodiesSpec()
     crater: CraterSpec | None = None
     checkpoint: CheckpointSpec | None = None
     #: ``result.png`` at the end of the run (arlequin/app/picture.py); default: an impact deck's

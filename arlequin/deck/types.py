@@ -132,6 +132,8 @@ RANGES = MappingProxyType(
         "strain_rate": (1e12, 1e-12, "1/s", "1e12 /s at most"),
         "temperature": (1e6, 1e-3, "K", "1e6 K at most"),
         "specific_heat": (1e6, 1e-3, "J/(kg*K)", "1e6 J/kg/K at most"),
+        "angular_velocity": (1e9, 1e-12, "rad/s", "1e9 rad/s at most"),
+        "inertia": (1e18, 1e-30, "kg m^2", "1e18 kg m^2 at most"),
     }
 )
 

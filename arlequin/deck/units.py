@@ -94,6 +94,8 @@ DIMENSIONS = MappingProxyType(
         "strain_rate": ("1/s", "a strain rate"),
         "temperature": ("K", "a temperature"),
         "specific_heat": ("J/(kg*K)", "a specific heat"),
+        "angular_velocity": ("rad/s", "an angular velocity"),
+        "inertia": ("kg*m^2", "a moment of inertia"),
     }
 )
 

@@ -38,7 +38,7 @@ def build_model(deck) -> Model:
     weights = unit_weights(geoms, deck)
     overlaps = resolve_overlaps(deck, geoms, weights)               # 2. overlaps, Arlequin weights
     zones = build_zones(deck, materials, geoms, weights)            # 3. zones (physics + state)
-    prescribed = apply_constraints(deck, zones, problems)           # 4. constraints
+    prescribed = apply_constraints(deck, zones, problems, warnings)  # 4. constraints
     initial_velocities(deck, zones, prescribed)                     # 5. initial velocities
     couplings = build_couplings(deck, zones, geoms, overlaps, problems)  # 6. coupling operators
     guards = build_guards(deck, zones, overlaps)                    #    and their fe_damage guards
@@ -57,5 +57,6 @@ def build_model(deck) -> Model:
     scale_warnings(deck, geoms, zones, dt, n_steps, warnings)       # 10. a length-scale slip?
     lattice_warnings(deck, zones, warnings)                         #     a lattice that does not fit?
     material_warnings(deck, warnings)                               #     a flow curve that softens?
+    bodies = tuple(i for i, z in enumerate(zones) if getattr(z.physics, "rotates", False))
     return Model(zones, couplings, prescribed, loads, gravity, probes, dt_stable, dt, n_steps, warnings,
-                 substeps, contacts, subcycled, guards, step_policy=policy)
+                 substeps, contacts, subcycled, guards, step_policy=policy, rotating=bodies)

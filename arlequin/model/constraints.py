@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from arlequin.contact.attitude import ABOUT_AXIS, HELD
 from arlequin.deck import DeckError
 from arlequin.deck.errors import NO_VALUE
 from arlequin.model.selections import empty_issue, selected
@@ -31,9 +32,10 @@ def zones_for(names, zones: list[ZoneState], rigid: bool = True) -> list[int]:
     return [i for i, z in enumerate(zones) if rigid or z.kind != "rigid"]
 
 
-def apply_constraints(deck, zones: list[ZoneState], problems: list) -> list[Prescribed]:
+def apply_constraints(deck, zones: list[ZoneState], problems: list, warnings: list | None = None) -> list[Prescribed]:
     """Clear ``free`` on fixed, symmetry and prescribed components; set ``minv``; return the
-    prescribed velocities."""
+    prescribed velocities. A rigid body's rotations that a symmetry plane would break are held
+    (:func:`_rigid_symmetry`; the message goes to ``warnings``)."""
     prescribed: list[Prescribed] = []
     for ci, con in enumerate(deck.constraints):
         hits = 0
@@ -63,7 +65,7 @@ def apply_constraints(deck, zones: list[ZoneState], problems: list) -> list[Pres
         if hits == 0:
             picked = [zones[zi] for zi in zones_for(con.parts, zones, rigid=False)]
             problems.append(empty_issue(deck, f"constraints.{ci}.where", con.where, picked))
-    _rigid_symmetry(deck, zones)
+    _rigid_symmetry(deck, zones, problems, [] if warnings is None else warnings)
     for z in zones:
         z.minv[:] = np.where(z.free, 1.0 / z.mass[:, None], 0.0)
     return prescribed
@@ -112,12 +114,21 @@ def sph_symmetry_planes(deck, name: str, X: np.ndarray) -> tuple[tuple[int, floa
     return tuple(planes.items())
 
 
-def _rigid_symmetry(deck, zones: list[ZoneState]) -> None:
+def _rigid_symmetry(deck, zones: list[ZoneState], problems: list, warnings: list) -> None:
     """Hold a rigid body's velocity normal to each symmetry plane that contains its tip and
-    axis, and halve its mass for each."""
-    for z in zones:
+    axis, and halve its mass and inertia for each; hold the rotations the planes break.
+
+    A mirror of normal e maps an angular velocity w (a pseudovector) to -P w, P the reflection:
+    only the component along e survives (a turn in the plane). One plane leaves the body that
+    turn (about e, which must be a principal axis of its inertia); two planes of different
+    normals leave it none, so its rotation is held. The deck's ``angular_velocity`` must respect
+    the planes (a DeckError names it otherwise); the held rotations are said in ``warnings``.
+    """
+    for zi, z in enumerate(zones):
         if z.kind != "rigid":
             continue
+        body = z.physics
+        normals = []
         for con in deck.constraints:
             plane = con.where.plane
             if con.kind != "symmetry" or plane is None:
@@ -128,13 +139,49 @@ def _rigid_symmetry(deck, zones: list[ZoneState]) -> None:
             if plane_holds_body(z, c, float(plane.position)) and z.free[0, c]:
                 z.free[0, c] = False
                 z.mass *= 0.5
+                normals.append((c, float(plane.position)))
+        if not normals:
+            continue
+        body.set_share(0.5 ** len(normals))
+        if not body.rotates:
+            continue
+        names = " and ".join(f"{'xyz'[c]} = {pos:g}" for c, pos in normals)
+        key = f"parts.{z.name}"
+        omega = body.omega0
+        if len(normals) == 1:
+            c = normals[0][0]
+            e = np.zeros(3)
+            e[c] = 1.0
+            J = body.full_inertia
+            off = J @ e - (e @ J @ e) * e
+            if np.linalg.norm(off) > 1e-9 * np.linalg.norm(J):
+                problems.append(deck.issue(f"{key}.inertia", NO_VALUE,
+                                           f"the symmetry plane {names} needs a principal axis of inertia along "
+                                           f"its normal {'xyz'[c]}"))
+                continue
+            if np.any(np.delete(omega, c) != 0.0):
+                problems.append(deck.issue(f"{key}.angular_velocity", list(omega),
+                                           f"the symmetry plane {names} allows only a rotation about {'xyz'[c]}"))
+                continue
+            body.restrict(ABOUT_AXIS, e)
+            warnings.append(f"{key}: the symmetry plane {names} leaves the body only its rotation about "
+                            f"{'xyz'[c]}; the other two would break the symmetry and are held")
+        else:
+            if np.any(omega != 0.0):
+                problems.append(deck.issue(f"{key}.angular_velocity", list(omega),
+                                           f"the symmetry planes {names} allow no rotation"))
+                continue
+            body.restrict(HELD)
+            warnings.append(f"{key}: the symmetry planes {names} allow the body no rotation (each keeps only "
+                            "the turn about its own normal): its rotation is held")
 
 
 def plane_holds_body(z: ZoneState, axis: int, position: float) -> bool:
     """Whether the plane X[axis] = position (m) contains rigid zone ``z``'s tip and nose axis
-    (to 1e-9 of the body's length): a symmetry plane of the body."""
+    (to 1e-9 of the body's length): a symmetry plane of the body (never of a wall)."""
     body = z.physics
-    return abs(z.X[0, axis] - position) <= 1e-9 * body.shape.length and abs(body.axis[axis]) <= 1e-12
+    return (body.shape.bounded and abs(z.X[0, axis] - position) <= 1e-9 * body.shape.length
+            and abs(body.axis[axis]) <= 1e-12)
 
 
 def initial_velocities(deck, zones: list[ZoneState], prescribed: list[Prescribed]) -> None:

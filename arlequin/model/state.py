@@ -198,6 +198,9 @@ class Model:
     #: this rank's part of a decomposed run (:class:`arlequin.parallel.decompose.Decomposition`:
     #: halos, reductions); None in a serial run
     decomposition: object = None
+    #: the zones (indices) of the rigid bodies that turn, whose attitude the stepper advances
+    #: after each kick-drift (arlequin/contact/attitude.py)
+    rotating: tuple = ()
 
     def subcycling(self) -> dict:
         """The subcycling ratio and each subcycled zone's partition sizes (for summary.json)."""

@@ -169,21 +169,26 @@ def sph_point_probe(part, zone, geom: PartGeometry, point, named: bool):
 
 # ----------------------------------------------------------------------------- rigid
 def rigid_zone(name, part, deck, materials, geom, weight) -> ZoneState:
-    """A rigid part as a zone of one point, its nose tip (arlequin/contact/rigid.py); its
-    material spec gives the density when the deck gives no mass."""
-    body = RigidBody.from_spec(part, float(deck.materials[part.material].density))
+    """A rigid part as a zone of one point: its reference point is the nose tip, its
+    displacement the centre of mass's (arlequin/contact/rigid.py); its material spec gives the
+    density when the deck gives no mass. ``fixed: true`` (always, for a plane) holds it."""
+    density = float(deck.materials[part.material].density) if part.material is not None else None
+    body = RigidBody.from_spec(part, density)
     zone = ZoneState.at_rest(
         name, "rigid", body, body.tip0[None, :].copy(), np.array([body.full_mass]), np.ones(1),
         # selections (e.g. a symmetry plane) pick the tip within half of this
         1e-6 * body.shape.length,
     )
     zone.v[0] = [float(c) for c in part.velocity]
+    if body.held:
+        zone.free[0, :] = False
     return zone
 
 
 def rigid_point_probe(part, zone, geom, point, named: bool):
-    """Translation only: every point of the body moves as its tip. A probe reads the body when
-    it names the part or when its point lies in the body (reference position)."""
+    """A probe reads the body's one point (its centre's displacement and velocity: every point's
+    when the body does not rotate) when it names the part or when its point lies in the body
+    (reference position)."""
     if named or zone.physics.signed_distance(point)[0][0] <= 0.0:
         return np.zeros(1, dtype=np.int64), np.ones(1)
     return None

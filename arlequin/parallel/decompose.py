@@ -72,9 +72,6 @@ def refusals(deck) -> list[str]:
     """What a deck asks for that a run on more than one rank does not do yet (deck keys)."""
     out = []
     kinds = {name: getattr(part, "kind", None) for name, part in deck.parts.items()}
-    for i, c in enumerate(deck.contacts):
-        if "rigid" in (kinds.get(p) for p in c.parts) and c.friction > 0.0:
-            out.append(f"contacts[{i}].friction")
     for name in deck.parts:
         if kinds[name] not in ("fe", "sph", "rigid"):
             out.append(f"parts.{name} (kind {kinds[name]})")
@@ -89,9 +86,7 @@ def model_refusals(model) -> list[str]:
         if not isinstance(p, (FEZone, SubcycledFE, SPHZone, RigidBody)):
             out.append(f"parts.{z.name} ({type(p).__name__} zones)")
     for c in model.contacts:
-        if isinstance(c, RigidContact) and c.friction > 0.0:
-            out.append(f"contacts ({c.name}: the rigid contact's friction is not decomposed yet)")
-        elif not isinstance(c, (RigidContact, ParticleContact, SurfaceContact)):
+        if not isinstance(c, (RigidContact, ParticleContact, SurfaceContact)):
             out.append(f"contacts ({c.name}: {type(c).__name__} is not decomposed)")
     return out
 

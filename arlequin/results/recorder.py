@@ -13,6 +13,15 @@ import numpy as np
 
 from arlequin.results.fields import Block
 
+#: columns of ``bodies.csv``: one row per rigid body and sample time (SI: m, m/s, rad/s, N, N m);
+#: the quaternion (w, x, y, z) maps the body frame (the global axes at t = 0) onto space, the
+#: force and moment are the contacts' on the body (moment about its centre of mass)
+BODY_COLUMNS = [
+    "time", "body", "centre_x", "centre_y", "centre_z", "velocity_x", "velocity_y", "velocity_z",
+    "angular_velocity_x", "angular_velocity_y", "angular_velocity_z", "q_w", "q_x", "q_y", "q_z",
+    "force_x", "force_y", "force_z", "moment_x", "moment_y", "moment_z",
+]
+
 ENERGY_COLUMNS = [
     "time", "kinetic", "internal", "external_work", "coupling_work", "hourglass", "contact",
     "viscous", "damage", "fracture", "friction", "total", "momentum_x", "momentum_y", "momentum_z", "constraint_residual",
@@ -35,6 +44,15 @@ def probe_value(probe, zone, dt: float) -> float:
     if probe.reduce == "min":
         return float(np.min(q))
     return float(probe.weights @ q)
+
+
+def body_row(t: float, zone, dt: float) -> list:
+    """The ``bodies.csv`` row of rigid zone ``zone`` at t^n (``dt`` = dt^{n-1/2}, s): the centre
+    c0 + u^n, v^n = v^{n-1/2} + dt/2 a^n, omega^n, q^n, and the contact force (minus the body's
+    resisting force) and moment at t^n."""
+    body = zone.physics
+    return [t, zone.name, *body.centre(zone.u[0]), *(zone.v[0] + 0.5 * dt * zone.a[0]),
+            *body.angular_velocity(dt), *body.q, *(0.0 - zone.f_int[0]), *body.moment]
 
 
 def field_sources(zone) -> np.ndarray | None:
@@ -97,13 +115,17 @@ class Recorder:
     probes_table, energy_table : CSV writers with ``append(row)``, or None.
     fields : a FieldWriter or None; ``field_every`` (s) and ``field_variables``.
     probe_every, energy_every : sampling intervals (s); 0 means every step.
+    bodies_table, bodies_every : the ``bodies.csv`` writer (or None) and its interval (s).
     """
 
     def __init__(self, model, probes_table, energy_table, fields, field_every, field_variables,
-                 probe_every=0.0, energy_every=0.0):
+                 probe_every=0.0, energy_every=0.0, bodies_table=None, bodies_every=0.0):
         self.model = model
         self.probes_table = probes_table
         self.energy_table = energy_table
+        self.bodies_table = bodies_table
+        self.bodies_every = bodies_every
+        self._next_bodies = 0.0
         self.fields = fields
         self.field_every = field_every
         self.field_variables = list(field_variables)
@@ -136,10 +158,21 @@ class Recorder:
             return True
         return False
 
+    def _bodies_due(self, t: float, dt: float, last: bool) -> bool:
+        """:meth:`_due` on the bodies' own schedule (kept apart from ``next``, whose checkpoint
+        layout predates it)."""
+        if last or t >= self._next_bodies - 1e-6 * dt:
+            while self.bodies_every > 0 and self._next_bodies <= t + 1e-6 * dt:
+                self._next_bodies += self.bodies_every
+            return True
+        return False
+
     def due(self, step: int, t: float, model, dt: float) -> bool:
         """Whether :meth:`sample` would write anything at t (a probe row, an energy row, a frame):
         the solver measures the energy balance and checks it only then."""
         if step == model.n_steps:
+            return True
+        if self.bodies_table is not None and t >= self._next_bodies - 1e-6 * dt:
             return True
         return any(t >= self._next[key] - 1e-6 * dt for key, on in (
             ("probe", bool(model.probes)), ("energy", self.energy_table is not None),
@@ -181,6 +214,10 @@ class Recorder:
                 t, bal.kinetic, bal.internal, bal.external_work, bal.coupling_work, bal.hourglass,
                 bal.contact, bal.viscous, bal.damage, bal.fracture, bal.friction, bal.total, *bal.momentum, bal.residual,
             ])
+        if self.bodies_table is not None and self._bodies_due(t, dt, last):
+            for z in model.zones:
+                if z.kind == "rigid":
+                    self.bodies_table.append(body_row(t, z, dt))
         if self.fields is not None and self._due("field", t, self.field_every, dt, last):
             if model.decomposition is not None:  # the ghost nodes a piece shows need their a
                 model.decomposition.forward_accelerations(model.zones)
@@ -190,7 +227,7 @@ class Recorder:
             }
             self.fields.write_frame(t, data)
             self.frames += 1
-            for table in (self.probes_table, self.energy_table):
+            for table in (self.probes_table, self.energy_table, self.bodies_table):
                 if table is not None:
                     table.flush()
 
@@ -213,7 +250,10 @@ class Recorder:
             out[f"rigid_depth.{name}"] = np.array(depth)
             out[f"rigid_u_min.{name}"] = self.rigid_u_min[name]
             out[f"rigid_u_max.{name}"] = self.rigid_u_max[name]
-        for key, table in (("probes", self.probes_table), ("energy", self.energy_table)):
+        if self.bodies_table is not None:
+            out["bodies.next"] = np.array(self._next_bodies)
+        for key, table in (("probes", self.probes_table), ("energy", self.energy_table),
+                           ("bodies", self.bodies_table)):
             if table is not None:
                 table.flush(fsync=True)
                 out[f"{key}.bytes"] = np.array(table.bytes_written, dtype=np.int64)
@@ -228,6 +268,8 @@ class Recorder:
         self.max_residual, self.max_energy_error, self.peak_kinetic = res, err, peak
         self._total0 = None if total0 != total0 else total0
         self.frames = int(arrays["frames"])
+        if "bodies.next" in arrays:
+            self._next_bodies = float(arrays["bodies.next"])
         for key, a in arrays.items():
             kind, _, name = key.partition(".")
             if kind == "rigid_depth":

@@ -1,6 +1,7 @@
 """The running energy balance of a run and the checks that declare it unstable.
 
-Energies (J) at t^n: kinetic by the leapfrog product 1/2 v^{n-1/2} . m v^{n+1/2} (with the
+Energies (J) at t^n: kinetic by the leapfrog product 1/2 v^{n-1/2} . m v^{n+1/2}, plus the
+turning rigid bodies' 1/2 L^{n-1/2} . I^-1 L^{n+1/2} (with the
 strain energy at u^n it is an exact invariant of central differences in a linear elastic run,
 METHOD.md §5), strain, hourglass, viscous, damage, fracture and friction dissipation, contact,
 and the work of the external forces and of the coupling. ``total`` = stored + dissipated - work in,
@@ -106,6 +107,10 @@ def measure(model, bal: Balance, dt: float) -> None:
         leapfrog_energy_momentum(z.v[own], z.a[own], z.mass[own], dt, em)
         bal.kinetic += em[0]
         bal.momentum += em[1:]
+    for zi in model.rotating:  # a turning rigid body's leapfrog product (arlequin/contact/attitude.py)
+        z = model.zones[zi]
+        if z.mass[z.owned].size:  # counted once: by the rank that owns the body
+            bal.kinetic += z.physics.rotational_energy(dt)
     bal.internal = sum(z.physics.strain_energy() for z in model.zones)
     bal.hourglass = sum(z.physics.hourglass_energy() for z in model.zones)
     bal.damage = sum(z.physics.damage_dissipation() for z in model.zones)

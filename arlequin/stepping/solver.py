@@ -285,6 +285,8 @@ class Stepper:
             vmax2 = zone_vmax2 if not math.isfinite(zone_vmax2) else max(vmax2, zone_vmax2)
             if not math.isfinite(vmax2):
                 break
+        for zi in model.rotating:  # 1a. a rigid body's turn: L^{n+1/2} = L^{n-1/2} + dt^n M^n ; q^{n+1}
+            model.zones[zi].physics.advance_rotation(dt_kick, dt)
         if self.parts is not None:  # the owners' u, v onto the ghosts; the largest speed of all
             self.timer.lap("integrate")
             self.parts.forward(model.zones)

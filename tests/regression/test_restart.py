@@ -1,7 +1,8 @@
 """Checkpoint and restart: a run stopped and restarted twice writes the bits of a run that never stopped.
 
 Each scene (the bar, mixed FE/SPH, with subcycling; the FE beam; the impact of an ogive on a
-Mazars block, with contact, damage and crater) runs three ways into three folders:
+Mazars block, with contact, damage and crater, and yawed, spinning and with friction) runs three
+ways into three folders:
 
 * straight through (the reference);
 * stopped by SIGINT sent at a random step (the handler's flag stops it between two steps and a
@@ -39,7 +40,7 @@ from tests.unit.test_fe_damage_guard import deck as guard_deck
 #: process's peak memory, which depends on what the process ran before: the tests that an xdist
 #: worker ran earlier)
 WALL_KEYS = {"wall_time", "wall_time_phases", "loop_time", "steps_per_second", "restarts", "peak_rss_bytes"}
-TABLES = ("probes.csv", "energy.csv", "extrema.csv", "crater.csv")
+TABLES = ("probes.csv", "energy.csv", "bodies.csv", "extrema.csv", "crater.csv")
 
 IMPACT = ogive_into_block(
     "{model: mazars, density: 2300, young: 30 GPa, poisson: 0.22, tensile_strength: 19.3 MPa,\n"
@@ -57,6 +58,11 @@ IMPACT_UPDATED = IMPACT.replace(IMPACT[IMPACT.index("{model: mazars"):IMPACT.ind
     "    spacing: 2 mm\n", "    spacing: 2 mm\n    reference_update: {every: 3}\n").replace(
     "  - {parts: [projectile, slab]}\n", "  - {parts: [projectile, slab]}\n  - {parts: [slab, slab]}\n")
 
+#: the impact with a yawed, spinning projectile and friction: its attitude, angular momentum and
+#: moment, and the friction's history, carried by the checkpoints
+IMPACT_TURNING = IMPACT.replace("    axis: [0, 0, -1]\n", "    axis: [0.2, 0, -1]\n    angular_velocity: [0, 3000, 500]\n").replace(
+    "  - {parts: [projectile, slab]}\n", "  - {parts: [projectile, slab], friction: 0.2}\n")
+
 #: (deck, overrides): each scene made small and short, with checkpoints every few steps
 SCENES = {
     # 2.5 mm elements, 0.5 mm particles: m = 4 fine steps per coarse one, 36 steps
@@ -68,6 +74,7 @@ SCENES = {
         "time.end=8e-6", "parts.beam.mesh.box.cells=[24,3,3]", "output.fields.every=2e-6",
         "output.checkpoint.every=1.5e-6"]),
     "impact": (None, []),
+    "impact_turning": ("turning", []),
     # HJC with the reference updated every 3 steps and the block's self-contact: a restart
     # rebuilds the checkpoint's reference (its bonds, images and corrections)
     "impact_reference_update": ("reference_update", []),
@@ -82,6 +89,9 @@ def _deck(scene, tmp_path):
         return load_deck_text(IMPACT, tmp_path)
     if name == "reference_update":
         return load_deck_text(IMPACT_UPDATED, tmp_path)
+    if name == "turning":
+        assert "angular_velocity" in IMPACT_TURNING and "friction: 0.2" in IMPACT_TURNING
+        return load_deck_text(IMPACT_TURNING, tmp_path)
     if name == "guard":
         return load_deck_text(guard_deck("warn", 0.3), tmp_path, overrides)
     return load_deck(DECKS / name, overrides)

@@ -31,6 +31,7 @@ parts:
     tip: [0, 0, "2.5 mm"]
     axis: [0, 0, -1]
     velocity: [5, 0, 0]
+    rotation: fixed   # the sliding law on a body that does not tip over (the moment is absorbed)
   block:
     kind: sph
     material: soft

@@ -1,0 +1,46 @@
+"""Rigid bodies that turn, and the rigid contact's friction, on 2 ranks (issue 21, issue 22).
+
+Every rank holds and steps the body; the contact's normal and friction forces and their moments
+about the body's centre are summed over the penetrating points in global order (the serial
+kernels' particle order), so the body's motion, and with it bodies.csv and probes.csv, are the
+serial run's byte for byte. The friction's per-point history lives on the points' owners.
+Skipped without mpi4py/mpiexec."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from tests.parallel.test_mpi_runs import IMPACT_OUTPUT, MPIEXEC, _run, _table
+
+pytestmark = pytest.mark.skipif(MPIEXEC is None, reason='needs mpi4py and mpiexec: pip install ".[mpi]"')
+
+
+def test_a_yawed_spinning_body_with_friction_on_two_ranks_gives_the_serial_bodies_csv_bitwise(tmp_path):
+    """The ogive into an elastic SPH block (tests/unit/impact_scene.py), 5 degrees off the normal
+    and spinning, with friction 0.3: its attitude, spin, force and moment, the block's probe
+    and the crater are the serial run's to the bit."""
+    from tests.unit.impact_scene import ogive_into_block
+
+    text = ogive_into_block("{model: elastic, density: 2300, young: 30 GPa, poisson: 0.22}", IMPACT_OUTPUT)
+    text = text.replace("    axis: [0, 0, -1]\n", "    axis: [0.0875, 0, -1]\n    angular_velocity: [500, 4000, 20000]\n")
+    text = text.replace("  - {parts: [projectile, slab]}\n", "  - {parts: [projectile, slab], friction: 0.3}\n")
+    deck = tmp_path / "turning.yaml"
+    deck.write_text(text)
+    one, two = tmp_path / "one", tmp_path / "two"
+    for out, n in ((one, 1), (two, 2)):
+        proc = _run(out, str(deck), n)
+        assert proc.returncode == 0, proc.stderr
+    for name in ("bodies.csv", "probes.csv", "extrema.csv", "crater.csv"):
+        assert (one / name).read_bytes() == (two / name).read_bytes(), name
+    b = _table(one / "bodies.csv")
+    assert np.max(np.abs(b["moment_y"])) > 0.0 and np.max(np.abs(b["q_y"])) > 1e-3  # it turned, pushed off-axis
+    a, c = (json.loads((d / "summary.json").read_text()) for d in (one, two))
+    assert a["rigid"] == c["rigid"]
+    e1, e2 = _table(one / "energy.csv"), _table(two / "energy.csv")
+    scale = a["energy"]["peak_kinetic"]
+    assert e1["friction"][-1] > 0.0  # it rubbed
+    for col in ("kinetic", "friction", "contact", "total"):  # rank sums: the serial ones to round-off
+        assert np.max(np.abs(e1[col] - e2[col])) <= 1e-12 * scale, col
