@@ -372,7 +372,7 @@ class Shape:
         rims = [[length, a]] if length > ln * (1.0 + 1e-12) else []
         return np.array([[0.0, 0.0], *arc.tolist(), *rims, [length, 0.0]])
 
-    def surface(self, axis, perp, around: int = 32, along: int = 12):
+    def surface(self, axis, perp, around: int = 32, along: int = 12, size: float = 1.0):
         """A closed triangulated shell of the body, for display (not for contact: the signed
         distance is exact).
 
@@ -385,6 +385,7 @@ class Shape:
         ----------
         axis, perp : (3,) unit nose direction and a unit vector normal to it (the body frame).
         around, along : steps about the axis (>= 3) and along the nose (>= 1).
+        size : half-side (m) of the square that shows a plane (four vertices, two triangles).
 
         Returns
         -------
@@ -398,6 +399,10 @@ class Shape:
         axis = np.asarray(axis, dtype=np.float64)
         e1 = np.asarray(perp, dtype=np.float64)
         e2 = np.cross(axis, e1)  # (e1, e2, axis) right-handed
+        if self.code == PLANE:  # a square of half-side ``size`` in the plane, two triangles facing out
+            corners = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]]) * size
+            vertices = corners[:, :1] * e1 + corners[:, 1:] * e2
+            return vertices, np.array([[0, 1, 2], [0, 2, 3]], dtype=np.int32)
         prof = self.meridian(along)
         rings = prof[1:-1]
         theta = 2.0 * math.pi * np.arange(around) / around
@@ -499,6 +504,9 @@ class RigidBody:
         self.J_inv = np.eye(3)  # a plane's stand-ins: a held body never reads them
         self.set_share(1.0)
         self._surface: tuple[np.ndarray, np.ndarray] | None = None  # made on first use
+        #: half-side (m) of the square that shows a plane in the field files (set by the builder
+        #: from the other parts' extent)
+        self.display_size = 1.0
 
     @classmethod
     def from_spec(cls, spec, density: float | None) -> RigidBody:
@@ -643,7 +651,7 @@ class RigidBody:
         """The body's display shell, tessellated once (:meth:`Shape.surface` with the defaults):
         (vertices (nv, 3) m relative to the tip, triangles (nt, 3) int32)."""
         if self._surface is None:
-            self._surface = self.shape.surface(self.axis, self.perp)
+            self._surface = self.shape.surface(self.axis, self.perp, size=self.display_size)
         return self._surface
 
     def field_mesh(self) -> tuple[str, np.ndarray]:

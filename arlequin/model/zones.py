@@ -242,6 +242,12 @@ def unit_weights(geoms: dict[str, PartGeometry], deck) -> dict[str, np.ndarray]:
 
 
 def build_zones(deck, materials: dict, geoms: dict[str, PartGeometry], weights: dict) -> list[ZoneState]:
-    """Stage 3: one zone per part, in deck order."""
-    return [ZONE_KINDS[part.kind].build(name, part, deck, materials, geoms.get(name), weights.get(name))
-            for name, part in deck.parts.items()]
+    """Stage 3: one zone per part, in deck order. A wall (a rigid plane) is shown as a square
+    as wide as the other parts' points reach from its point."""
+    zones = [ZONE_KINDS[part.kind].build(name, part, deck, materials, geoms.get(name), weights.get(name))
+             for name, part in deck.parts.items()]
+    for z in zones:
+        if z.kind == "rigid" and not z.physics.shape.bounded:
+            reach = [float(np.max(np.abs(o.X - z.X[0]))) for o in zones if o.kind != "rigid"]
+            z.physics.display_size = max(reach, default=1.0) or 1.0
+    return zones
