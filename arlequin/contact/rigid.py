@@ -664,6 +664,27 @@ class RigidBody:
         vertices = self.surface()[0]
         return X[0] + vertices, np.zeros(vertices.shape[0], dtype=np.int64)
 
+    def surface_motion(self, name: str, zone, dt: float) -> np.ndarray:
+        """The surface vertices' displacement, velocity v^n or acceleration at t^n ((nv, 3)):
+        the body's point's values on every vertex while it does not turn (the translation-only
+        output); a turning body's vertices at c + R d (d = vertex - centre0) move by u + R d - d,
+        with the velocity v + omega x R d and the acceleration a + omega x (omega x R d) (the
+        angular acceleration's share is left out) (:class:`arlequin.model.zone.SurfaceFields`)."""
+        n = self.surface()[0].shape[0]
+        u, v, a = zone.u[0], zone.v[0] + 0.5 * dt * zone.a[0], zone.a[0]
+        base = {"displacement": u, "velocity": v, "acceleration": a}[name]
+        if self.mode == HELD:
+            return np.repeat(base[None, :], n, axis=0)
+        d = self.tip0 + self.surface()[0] - self.centre0
+        R = np.empty((3, 3))
+        rotation_matrix(self.q, R)
+        r = d @ R.T
+        if name == "displacement":
+            return u + r - d
+        omega = self.angular_velocity(dt)
+        spin = np.cross(omega, r)
+        return v + spin if name == "velocity" else a + np.cross(omega, spin)
+
     def field(self, name: str):
         """("node", zeros (1, 6)) for "stress", ("node", zeros (1,)) for "damage" and
         "broken_bonds", else None."""

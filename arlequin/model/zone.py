@@ -102,6 +102,11 @@ class SurfaceFields(Protocol):
         displacement, velocity, acceleration and node fields it shows (a rigid translation:
         block row i shows zone row source[i])."""
 
+    def surface_motion(self, name: str, zone, dt: float) -> np.ndarray:
+        """(nb, 3) "displacement" (m), "velocity" (m/s, v^n) or "acceleration" (m/s^2) of the
+        block's points at t^n, from the zone's state ``zone`` (a ZoneState) and dt = dt^{n-1/2}
+        (s): the zone point's own values where the block only translates with it."""
+
 
 def copy_into(owner, arrays: dict[str, np.ndarray], names, where: str) -> None:
     """``owner.<name>[...] = arrays[name]`` for each name, in place (the kernels hold no copy, but

@@ -77,6 +77,10 @@ def zone_fields(zone, variables, dt: float, sources: np.ndarray | None = None) -
     out = {}
     for var in variables:
         where = "node"
+        if sources is not None and var in ("displacement", "velocity", "acceleration"):
+            # a surface of the zone's own choosing moves as the zone says (a turning rigid body)
+            out[var] = zone.physics.surface_motion(var, zone, dt)
+            continue
         if var == "displacement":
             values = zone.u
         elif var == "velocity":

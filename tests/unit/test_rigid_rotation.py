@@ -247,3 +247,21 @@ def test_rotation_keys_are_validated(tmp_path):
                                       "    angular_velocity: [60 rpm, 0, 0]\n"), tmp_path)
     assert deck.parts["drum"].inertia == pytest.approx((1e-7, 2e-7, 2.5e-7))
     assert deck.parts["drum"].angular_velocity[0] == pytest.approx(2 * math.pi)
+
+
+def test_a_turning_body_s_surface_moves_with_its_attitude_in_the_fields():
+    from types import SimpleNamespace
+
+    body = RigidBody(Shape.cylinder(0.02, 0.01), [0.0, 0.0, 1.0], [0.0, 0.0, 0.0], 0.05, rotation="free")
+    zone = SimpleNamespace(u=np.array([[1e-3, 0.0, 0.0]]), v=np.array([[0.0, 0.0, 0.0]]), a=np.zeros((1, 3)))
+    body.q[:] = [math.cos(math.pi / 4), 0.0, math.sin(math.pi / 4), 0.0]  # a quarter turn about y
+    body.L[:] = body.J @ [0.0, 10.0, 0.0]
+    vertices = body.tip0 + body.surface()[0]
+    moved = vertices + body.surface_motion("displacement", zone, 1e-6)
+    d = vertices - body.centre0
+    expected = body.centre0 + zone.u[0] + np.column_stack([d[:, 2], d[:, 1], -d[:, 0]])
+    assert np.allclose(moved, expected, rtol=0.0, atol=1e-15)
+    speed = body.surface_motion("velocity", zone, 1e-6)
+    assert np.allclose(speed, np.cross([0.0, 10.0, 0.0], expected - body.centre0 - zone.u[0]), atol=1e-12)
+    body.restrict(0)  # held: every vertex shows the body's point, as before rotation existed
+    assert np.array_equal(body.surface_motion("displacement", zone, 1e-6), np.repeat(zone.u, len(d), axis=0))
