@@ -1,4 +1,4 @@
-"""Decomposed runs that fail or stop: refused features, bad decks, an exception on one rank,
+"""Decomposed runs that fail or stop: bad decks, an exception on one rank,
 SIGTERM to mpiexec and the restart, an instability (issue 21). A file of its own, so that
 pytest-xdist runs it beside tests/parallel/test_mpi_runs.py."""
 
@@ -15,13 +15,6 @@ import pytest
 from tests.parallel.test_mpi_runs import MPIEXEC, ROOT, TIMEOUT, _env, _run
 
 pytestmark = pytest.mark.skipif(MPIEXEC is None, reason='needs mpi4py and mpiexec: pip install ".[mpi]"')
-
-
-def test_a_feature_not_decomposed_yet_is_refused_with_exit_2_and_one_message(tmp_path):
-    proc = _run(tmp_path, "slab_impact", 2, "contacts.0.friction=0.2")
-    assert proc.returncode == 2, proc.stderr
-    assert proc.stderr.count("does not do yet") == 1, proc.stderr
-    assert "contacts[0].friction" in proc.stderr
 
 
 def test_a_bad_deck_gives_exit_2_and_one_message_on_two_ranks(tmp_path):

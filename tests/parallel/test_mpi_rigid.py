@@ -46,13 +46,11 @@ def test_a_yawed_spinning_body_with_friction_on_two_ranks_gives_the_serial_bodie
         assert np.max(np.abs(e1[col] - e2[col])) <= 1e-12 * scale, col
 
 
-def test_a_rigid_contact_with_friction_is_decomposed_and_a_particle_contact_still_refused(tmp_path):
+def test_a_rigid_contact_with_friction_is_not_refused(tmp_path):
     from arlequin.deck import load_deck_text
     from arlequin.parallel.decompose import refusals
     from tests.unit.impact_scene import ogive_into_block
 
     text = ogive_into_block("{model: elastic, density: 2300, young: 30 GPa, poisson: 0.22}", "  fields: null")
     rubbing = text.replace("  - {parts: [projectile, slab]}\n", "  - {parts: [projectile, slab], friction: 0.3}\n")
-    assert refusals(load_deck_text(rubbing, tmp_path)) == []
-    both = rubbing.replace("friction: 0.3}\n", "friction: 0.3}\n  - {parts: [slab, slab], friction: 0.3}\n")
-    assert [f.split(" ")[0] for f in refusals(load_deck_text(both, tmp_path))] == ["contacts[1]"]
+    assert "friction: 0.3" in rubbing and refusals(load_deck_text(rubbing, tmp_path)) == []

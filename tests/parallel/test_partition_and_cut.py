@@ -146,5 +146,5 @@ def test_every_shipped_deck_runs_decomposed_and_what_is_not_is_named_by_its_deck
 
     for deck in sorted(DECKS.glob("*.yaml")):
         assert refusals(load_deck(deck, [])) == [], deck.name
-    found = refusals(load_deck(DECKS / "slab_impact.yaml", ["contacts.0.friction=0.2"]))
-    assert found == ["contacts[0].friction"]
+    # the rigid contact's friction, the last feature refused, is decomposed (tests/parallel/test_mpi_rigid.py)
+    assert refusals(load_deck(DECKS / "slab_impact.yaml", ["contacts.0.friction=0.2"])) == []
