@@ -143,8 +143,9 @@ def test_no_friction_leaves_the_slip_untouched_and_the_frictionless_kernel_alone
     n, rb, tip = zt.n, zb.physics, zb.X[0] + zb.u[0]
     centre, radius = rb.bounding_sphere(tip)
     penalty_forces(zt.X, zt.u, zt.mass, tip, rb.axis, rb.perp, rb.shape.code, rb.shape.params, centre,
-                   (radius + zt.spacing) ** 2, c.k_const, c.k_per_mass, alone, np.zeros(5), np.zeros(3),
-                   np.zeros(3), np.zeros(n, dtype=np.int64), np.zeros(n), np.zeros((n, 3)))
+                   (radius + zt.spacing) ** 2, c.k_const, c.k_per_mass, rb.centre(zb.u[0]), alone, np.zeros(8),
+                   np.zeros(3), np.zeros(3), np.zeros(n, dtype=np.int64), np.zeros(n), np.zeros((n, 3)),
+                   np.zeros((n, 3)))
     assert np.array_equal(zt.f_int, alone) and np.any(alone != 0.0)
     zt.f_int[:] = before
 
