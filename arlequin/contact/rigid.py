@@ -60,7 +60,14 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from arlequin.contact.attitude import ABOUT_AXIS, FREE, HELD, rotation_matrix, rotation_step, spatial_inverse_times
+from arlequin.contact.attitude import (
+    ABOUT_AXIS,
+    FREE,
+    HELD,
+    rotation_matrix,
+    rotation_step,
+    spatial_inverse_times,
+)
 from arlequin.model.zone import copy_into
 
 SPHERE, OGIVE, CYLINDER, PLANE = 0, 1, 2, 3

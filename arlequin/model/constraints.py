@@ -124,7 +124,7 @@ def _rigid_symmetry(deck, zones: list[ZoneState], problems: list, warnings: list
     normals leave it none, so its rotation is held. The deck's ``angular_velocity`` must respect
     the planes (a DeckError names it otherwise); the held rotations are said in ``warnings``.
     """
-    for zi, z in enumerate(zones):
+    for z in zones:
         if z.kind != "rigid":
             continue
         body = z.physics
