@@ -62,7 +62,9 @@ def tet(tmp_path_factory):
 def impact(tmp_path_factory):
     out = tmp_path_factory.mktemp("impact")
     deck = out / "impact.yaml"
-    deck.write_text(IMPACT.replace("end: 20 us", "end: 10 us"))  # frames at 0, 5 and 10 us
+    # frames at 0, 5 and 10 us; the body translates only (the surface test below reads a translation)
+    deck.write_text(IMPACT.replace("end: 20 us", "end: 10 us").replace("    axis: [0, 0, -1]\n",
+                                                                     "    axis: [0, 0, -1]\n    rotation: fixed\n"))
     _run(["run", deck, "-o", out / "run", "-q"])
     return out / "run"
 
