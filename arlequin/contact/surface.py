@@ -380,20 +380,11 @@ class SurfaceContact:
         nt = 4 * self._quads.shape[0]
         lo, hi = np.empty((nt, 3)), np.empty((nt, 3))
         _triangle_boxes(xs, self._quads, float(self.radius + self.skin), lo, hi)
-        from arlequin.model.geometry import _bin_elements
+        from arlequin.model.geometry import box_grid
 
-        g0 = lo.min(axis=0) if nt else np.zeros(3)
-        extent = np.maximum((hi.max(axis=0) if nt else np.ones(3)) - g0, 1e-300)
-        width = np.maximum(np.mean(hi - lo, axis=0) if nt else extent, extent / 4096.0)
-        dims = np.maximum(np.ceil(extent / width), 1.0)
-        while np.prod(dims) > 2.0 * nt + 64:
-            dims = np.maximum(np.ceil(dims / 1.26), 1.0)
-        dims = dims.astype(np.int64)
-        inv = dims / extent
-        ptr = np.zeros(int(np.prod(dims)) + 1, dtype=np.int64)
-        _bin_elements(lo, hi, g0, inv, dims, ptr, np.empty(0, dtype=np.int64))
-        items = np.empty(int(ptr[-1]), dtype=np.int64)
-        _bin_elements(lo, hi, g0, inv, dims, ptr, items)
+        if nt == 0:  # no surface: no candidate
+            lo, hi = np.zeros((1, 3)), np.zeros((1, 3)) - 1.0
+        g0, inv, dims, ptr, items = box_grid(lo, hi)
         counts = np.zeros(n, dtype=np.int64)
         _candidates(p, lo, hi, g0, inv, dims, ptr, items, counts, self._cptr[:1], np.empty(0, dtype=np.int64))
         self._cptr = np.zeros(n + 1, dtype=np.int64)

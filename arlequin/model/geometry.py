@@ -339,6 +339,26 @@ def _newton_xi(points, xe):
     return xi
 
 
+def box_grid(lo: np.ndarray, hi: np.ndarray):
+    """A uniform grid over boxes (k, 3) lo, hi (m) and the boxes each cell meets: (g0 (3,) the
+    grid's corner, inv (3,) cells per metre, dims (3,) int64, ptr, items: the CSR lists of
+    :func:`_bin_elements`). Cells about one mean box wide, at most about 2 cells per box in all."""
+    n = lo.shape[0]
+    g0, g1 = lo.min(axis=0), hi.max(axis=0)
+    extent = np.maximum(g1 - g0, 1e-300)
+    width = np.maximum(np.mean(hi - lo, axis=0), extent / 4096.0)
+    dims = np.maximum(np.ceil(extent / width), 1.0)
+    while np.prod(dims) > 2.0 * n + 64:
+        dims = np.maximum(np.ceil(dims / 1.26), 1.0)
+    dims = dims.astype(np.int64)
+    inv = dims / extent
+    ptr = np.zeros(int(np.prod(dims)) + 1, dtype=np.int64)
+    _bin_elements(lo, hi, g0, inv, dims, ptr, np.empty(0, dtype=np.int64))  # count
+    items = np.empty(int(ptr[-1]), dtype=np.int64)
+    _bin_elements(lo, hi, g0, inv, dims, ptr, items)  # fill
+    return g0, inv, dims, ptr, items
+
+
 def _search(points, X, conn, tol):
     """(points, X, conn as contiguous arrays, element (m,) int64) from the binned numba search."""
     points = np.ascontiguousarray(np.atleast_2d(np.asarray(points, dtype=np.float64)))
@@ -351,19 +371,7 @@ def _search(points, X, conn, tol):
     lo = np.empty((ne, 3))
     hi = np.empty((ne, 3))
     _element_boxes(X, conn, float(tol), lo, hi)
-    g0, g1 = lo.min(axis=0), hi.max(axis=0)
-    extent = np.maximum(g1 - g0, 1e-300)
-    # cells about one mean element box wide, at most about 2 cells per element in all
-    width = np.maximum(np.mean(hi - lo, axis=0), extent / 4096.0)
-    dims = np.maximum(np.ceil(extent / width), 1.0)
-    while np.prod(dims) > 2.0 * ne + 64:
-        dims = np.maximum(np.ceil(dims / 1.26), 1.0)
-    dims = dims.astype(np.int64)
-    inv = dims / extent
-    ptr = np.zeros(int(np.prod(dims)) + 1, dtype=np.int64)
-    _bin_elements(lo, hi, g0, inv, dims, ptr, np.empty(0, dtype=np.int64))  # count
-    items = np.empty(int(ptr[-1]), dtype=np.int64)
-    _bin_elements(lo, hi, g0, inv, dims, ptr, items)  # fill
+    g0, inv, dims, ptr, items = box_grid(lo, hi)
     scratch = np.empty(((m + _BLOCK - 1) // _BLOCK, 4, 4))
     locate = _locate if conn.shape[1] == 8 else _locate_tets
     locate(points, X, conn, lo, hi, g0, inv, dims, ptr, items, element, scratch)
