@@ -148,7 +148,9 @@ def _check_readable(out, reported: dict) -> None:
             assert header and all(len(r) == len(header) for r in rows), name
             assert len(rows) >= data[: reported[name]].count(b"\n") - 1, name
     found = checkpoints(out)
-    assert len(found) <= 1  # the older ones are removed once the newer is in place
+    # the older one is removed once the newer is in place (renamed and its folder synced): a kill
+    # in between leaves both, each whole, and never a third
+    assert len(found) <= 2
     if "checkpoint" in reported:
         assert found and int(found[-1].stem.split("-")[1]) >= reported["checkpoint"]
     for path in found:
