@@ -48,6 +48,7 @@ import numpy as np
 from numba import njit, prange
 
 from arlequin.contact.penalty import KAPPA_AUTO
+from arlequin.model.geometry import box_grid, grid_cell, in_box
 
 #: the six faces of a hexahedron (arlequin/fe/hex8.py node order), each counter-clockwise seen
 #: from outside: (b - a) x (d - a) points out of the element
@@ -113,22 +114,12 @@ def _candidates(p, lo, hi, g0, inv, dims, ptr, items, counts, start, idx):
     counts them into ``counts``; then fills idx[start[i]:start[i] + counts[i]]."""
     fill = idx.shape[0] > 0
     for i in prange(p.shape[0]):
-        cell = 0
-        stride = 1
-        outside = False
-        for d in range(3):
-            t = math.floor((p[i, d] - g0[d]) * inv[d])
-            if not (t >= 0.0 and t < dims[d]):
-                outside = True
-                break
-            cell += int(t) * stride
-            stride *= dims[d]
+        cell = grid_cell(p[i], g0, inv, dims)
         c = 0
-        if not outside:
+        if cell >= 0:
             for s in range(ptr[cell], ptr[cell + 1]):
                 e = items[s]
-                if (lo[e, 0] <= p[i, 0] <= hi[e, 0] and lo[e, 1] <= p[i, 1] <= hi[e, 1]
-                        and lo[e, 2] <= p[i, 2] <= hi[e, 2]):
+                if in_box(lo, hi, e, p[i]):
                     if fill:
                         idx[start[i] + c] = e
                     c += 1
@@ -302,9 +293,6 @@ class SurfaceContact:
     count: int = 0
     peak_force: float = 0.0
     rebuilds: int = 0
-    friction: float = 0.0
-    #: a fixed stiffness the step estimate would lower the step for: none (``auto`` only)
-    k_const: float = 0.0
 
     def __post_init__(self):
         if not (self.radius > 0.0 and self.skin > 0.0 and self.k > 0.0):
@@ -380,8 +368,6 @@ class SurfaceContact:
         nt = 4 * self._quads.shape[0]
         lo, hi = np.empty((nt, 3)), np.empty((nt, 3))
         _triangle_boxes(xs, self._quads, float(self.radius + self.skin), lo, hi)
-        from arlequin.model.geometry import box_grid
-
         if nt == 0:  # no surface: no candidate
             lo, hi = np.zeros((1, 3)), np.zeros((1, 3)) - 1.0
         g0, inv, dims, ptr, items = box_grid(lo, hi)

@@ -472,17 +472,18 @@ def _full_forces_element(e, P, grad, wV, fe):
 
 
 @njit(cache=True, inline="always")
-def _gather_node(n, ptr, slot, fe, f):
+def gather_node(n, ptr, slot, fe_flat, f):
+    """f[n] = the sum over node n's element slots, in increasing slot order: fe_flat is the
+    (ne nen, 3) view of the element forces (ne, nen, 3), whose row nen e + a is slot (e, a), so
+    one body serves every element type (hexahedra: nen 8; tetrahedra: 4)."""
     sx = 0.0
     sy = 0.0
     sz = 0.0
     for s in range(ptr[n], ptr[n + 1]):
         sl = slot[s]
-        e = sl >> 3
-        a = sl & 7
-        sx += fe[e, a, 0]
-        sy += fe[e, a, 1]
-        sz += fe[e, a, 2]
+        sx += fe_flat[sl, 0]
+        sy += fe_flat[sl, 1]
+        sz += fe_flat[sl, 2]
     f[n, 0] = sx
     f[n, 1] = sy
     f[n, 2] = sz
@@ -579,15 +580,17 @@ def gather_nodal(ptr, slot, fe, f):
     ptr : (nn+1,) int64, slot : (8 ne,) int64 from node_element_csr.  fe : (ne, 8, 3).
     f : (nn, 3) out.
     """
+    fe_flat = fe.reshape((fe.shape[0] * fe.shape[1], 3))
     for n in prange(f.shape[0]):
-        _gather_node(n, ptr, slot, fe, f)
+        gather_node(n, ptr, slot, fe_flat, f)
 
 
 @njit(cache=True)
 def gather_nodal_serial(ptr, slot, fe, f):
     """Serial :func:`gather_nodal` (same results)."""
+    fe_flat = fe.reshape((fe.shape[0] * fe.shape[1], 3))
     for n in range(f.shape[0]):
-        _gather_node(n, ptr, slot, fe, f)
+        gather_node(n, ptr, slot, fe_flat, f)
 
 
 @njit(cache=True)

@@ -43,7 +43,7 @@ from __future__ import annotations
 
 from numba import njit, prange
 
-from arlequin.fe.kernels import _det3
+from arlequin.fe.kernels import _det3, gather_node
 
 
 @njit(cache=True, inline="always")
@@ -162,23 +162,6 @@ def _forces_element(e, conn, P, F, b, V, wV, Jb, alpha, pin, fe):
         fe[e, a, 2] = A20 * bx + A21 * by + A22 * bz
 
 
-@njit(cache=True, inline="always")
-def _gather_node(n, ptr, slot, fe, f):
-    sx = 0.0
-    sy = 0.0
-    sz = 0.0
-    for k in range(ptr[n], ptr[n + 1]):
-        sl = slot[k]
-        e = sl >> 2
-        a = sl & 3
-        sx += fe[e, a, 0]
-        sy += fe[e, a, 1]
-        sz += fe[e, a, 2]
-    f[n, 0] = sx
-    f[n, 1] = sy
-    f[n, 2] = sz
-
-
 # ----------------------------------------------------------------------------------------------
 # Drivers: each pass as a prange loop and a serial loop over the same inlined body (the same
 # bits); the serial ones spare small zones the thread wake-ups.
@@ -228,8 +211,9 @@ def forces(conn, P, F, b, V, wV, Jb, alpha, ptr, slot, Vn, q, pin, fe, f):
         _nodal_sum(n, ptr, slot, q, Vn, pin)
     for e in prange(conn.shape[0]):
         _forces_element(e, conn, P, F, b, V, wV, Jb, alpha, pin, fe)
+    fe_flat = fe.reshape((fe.shape[0] * fe.shape[1], 3))
     for n in prange(f.shape[0]):
-        _gather_node(n, ptr, slot, fe, f)
+        gather_node(n, ptr, slot, fe_flat, f)
 
 
 @njit(cache=True)
@@ -241,8 +225,9 @@ def forces_serial(conn, P, F, b, V, wV, Jb, alpha, ptr, slot, Vn, q, pin, fe, f)
         _nodal_sum(n, ptr, slot, q, Vn, pin)
     for e in range(conn.shape[0]):
         _forces_element(e, conn, P, F, b, V, wV, Jb, alpha, pin, fe)
+    fe_flat = fe.reshape((fe.shape[0] * fe.shape[1], 3))
     for n in range(f.shape[0]):
-        _gather_node(n, ptr, slot, fe, f)
+        gather_node(n, ptr, slot, fe_flat, f)
 
 
 @njit(cache=True, inline="always")

@@ -155,6 +155,27 @@ def _bin_elements(lo, hi, g0, inv, dims, ptr, items):
             ptr[c + 1] += ptr[c]
 
 
+@njit(cache=True, inline="always")
+def grid_cell(p, g0, inv, dims):
+    """The cell of :func:`box_grid`'s grid that holds point p (3,), clipped to the grid within
+    one cell of it; -1 farther out (beyond every box; also for NaN)."""
+    cell = 0
+    stride = 1
+    for d in range(3):
+        t = np.floor((p[d] - g0[d]) * inv[d])
+        if not (t >= -1.0 and t <= dims[d]):
+            return -1
+        cell += min(max(int(t), 0), dims[d] - 1) * stride
+        stride *= dims[d]
+    return cell
+
+
+@njit(cache=True, inline="always")
+def in_box(lo, hi, e, p):
+    """Whether box e of (k, 3) lo, hi holds point p (3,) (closed)."""
+    return lo[e, 0] <= p[0] <= hi[e, 0] and lo[e, 1] <= p[1] <= hi[e, 1] and lo[e, 2] <= p[2] <= hi[e, 2]
+
+
 @njit(cache=True)
 def _invert_trilinear(X, nodes, p, xi, A):
     """Newton on x(xi) = sum_a N_a(xi) x_a = p from xi = 0 (writes xi; A is (3, 4) scratch for
@@ -229,22 +250,12 @@ def _locate(points, X, conn, lo, hi, g0, inv, dims, ptr, items, element, scratch
         for k in range(b * _BLOCK, min(m, (b + 1) * _BLOCK)):
             p = points[k]
             element[k] = -1
-            cell = 0
-            stride = 1
-            outside = False
-            for d in range(3):
-                t = np.floor((p[d] - g0[d]) * inv[d])
-                if not (t >= -1.0 and t <= dims[d]):  # beyond every box; also rejects NaN
-                    outside = True
-                    break
-                cell += min(max(int(t), 0), dims[d] - 1) * stride
-                stride *= dims[d]
-            if outside:
+            cell = grid_cell(p, g0, inv, dims)
+            if cell < 0:
                 continue
             for s in range(ptr[cell], ptr[cell + 1]):
                 e = items[s]
-                if not (lo[e, 0] <= p[0] <= hi[e, 0] and lo[e, 1] <= p[1] <= hi[e, 1]
-                        and lo[e, 2] <= p[2] <= hi[e, 2]):
+                if not in_box(lo, hi, e, p):
                     continue
                 if not _invert_trilinear(X, conn[e], p, xi, A):
                     continue
@@ -289,22 +300,12 @@ def _locate_tets(points, X, conn, lo, hi, g0, inv, dims, ptr, items, element, sc
         for k in range(b * _BLOCK, min(m, (b + 1) * _BLOCK)):
             p = points[k]
             element[k] = -1
-            cell = 0
-            stride = 1
-            outside = False
-            for d in range(3):
-                t = np.floor((p[d] - g0[d]) * inv[d])
-                if not (t >= -1.0 and t <= dims[d]):  # beyond every box; also rejects NaN
-                    outside = True
-                    break
-                cell += min(max(int(t), 0), dims[d] - 1) * stride
-                stride *= dims[d]
-            if outside:
+            cell = grid_cell(p, g0, inv, dims)
+            if cell < 0:
                 continue
             for s in range(ptr[cell], ptr[cell + 1]):
                 e = items[s]
-                if not (lo[e, 0] <= p[0] <= hi[e, 0] and lo[e, 1] <= p[1] <= hi[e, 1]
-                        and lo[e, 2] <= p[2] <= hi[e, 2]):
+                if not in_box(lo, hi, e, p):
                     continue
                 if not _tet_coordinates(X, conn[e], p, xi):
                     continue

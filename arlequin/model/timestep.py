@@ -256,10 +256,8 @@ class StepPolicy:
         zones = model.zones
         dt = min(z.physics.stable_dt(z.u, z.v) for z in zones)
         for c in model.contacts:
-            if not c.k_const > 0.0:  # an auto stiffness: fixed, within its bound (class docstring)
-                continue
-            if isinstance(c, SurfaceContact):  # (auto only: its k_const is 0)
-                continue
+            if isinstance(c, SurfaceContact) or not c.k_const > 0.0:  # an auto stiffness (the only
+                continue  # one of a surface contact): fixed, within its bound (class docstring)
             if isinstance(c, ParticleContact):
                 m_min = float(min(np.min(zones[c.a].mass), np.min(zones[c.b].mass)))
                 if c.k_const > KAPPA_PARTICLES * 0.5 * m_min / dt**2:

@@ -89,7 +89,6 @@ class ReferenceRecut:
         np.copyto(W.u_ref, u)
         W.generation[0] = p.generation[0] + 1
         W._build_reference()
-        self.whole.physics = W
         self._cut(model, decomposition, u, v)
         return z.u, z.v, z.f_int
 

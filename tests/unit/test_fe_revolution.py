@@ -45,3 +45,27 @@ def test_an_ogive_mesh_follows_its_profile_to_the_meplat():
         assert np.isclose(r[at].max(), float(ogive_radius(np.array([z]), d, crh, length)[0]), rtol=1e-9)
     assert np.isclose(r[np.isclose(X[:, 2], X[:, 2].min())].max(), tip, rtol=1e-6)
     assert np.isclose(X[:, 2].max(), length) and np.isclose(r.max(), 0.5 * d)
+
+
+def test_the_mesh_script_writes_valid_hexahedral_meshes_in_metres(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from arlequin.fe.mesh import read_mesh
+
+    script = Path(__file__).resolve().parents[2] / "decks" / "meshes" / "make_meshes.py"
+    subprocess.run([sys.executable, str(script), "--out", str(tmp_path), "--level", "1"], check=True,
+                   capture_output=True)
+    for name, top in (("taylor_rod", 32.5e-3), ("taylor_rod_upper", 32.5e-3), ("taylor_rod_lower", 10.1e-3),
+                      ("ogive_projectile", 150.5e-3 + 24.8e-3 - _meplat_height())):
+        X, conn, _ = read_mesh(str(tmp_path / f"{name}_l1.vtu"))
+        _, dV = full_integration_data(X, conn)
+        assert np.all(dV > 0), name
+        assert np.isclose(X[:, 2].max(), top, rtol=1e-6), name
+
+
+def _meplat_height() -> float:
+    from arlequin.fe.revolution import _height_at_radius
+
+    return _height_at_radius(0.6e-3, 12.6e-3, 3.0)
