@@ -1,18 +1,18 @@
-"""Write the hexahedral meshes the shipped decks read (arlequin/fe/revolution.py), in metres.
+"""Write the hexahedral meshes of a Taylor rod and the Table 3 projectile (arlequin/fe/revolution.py), in metres.
 
     python decks/meshes/make_meshes.py [--out decks/meshes] [--level 1]
 
 taylor_rod.vtu         the Taylor bar (Wilkins & Guinan 1973): a copper rod 6.4 mm across and
                        32.4 mm long, quarter model, from z = 0.1 mm up (0.1 mm above the wall)
-taylor_rod_upper.vtu   its part above z = 8.1 mm, the FE zone of decks/taylor_mixed.yaml
-taylor_rod_lower.vtu   its part below z = 10.1 mm, the volume of that deck's SPH zone
+taylor_rod_upper.vtu   its part above z = 8.1 mm, the FE zone of a mixed Taylor bar
+taylor_rod_lower.vtu   its part below z = 10.1 mm, the volume of its SPH zone
 ogive_projectile.vtu   the Table 3 projectile, 12.6 mm, crh 3, 24.8 mm long, its tip at 150.5 mm
                        and cut flat at a 0.6 mm radius, nose down, quarter model
 
 ``--level`` k (1, 2, 3): cells of (2, 2, 40) x 2^(k - 1) for the rod (square, ring, along z:
-0.8, 0.4, 0.2 mm) and (2, 2, 24) x 2^(k - 1) for the projectile; the shipped files are level 2
-(benchmarks/taylor.py makes the others, suffixed _l1, _l3). Deterministic: the same files
-every time.
+0.8, 0.4, 0.2 mm) and (2, 2, 24) x 2^(k - 1) for the projectile; the default is level 2
+(the others are suffixed _l1, _l3). Deterministic: the same files every time. The files are
+generated, not committed (.gitignore): run this script before a deck that reads them.
 """
 
 from __future__ import annotations
